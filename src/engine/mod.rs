@@ -1,0 +1,6 @@
+//! How the assembly moves: broad phase and the explicit cycle.
+
+pub mod grid;
+pub mod world;
+
+pub use world::{BondFailure, World};

@@ -1,0 +1,685 @@
+//! The explicit DEM cycle: neighbour list, contact pass, force gather, walls, integration.
+//!
+//! Every parallel pass writes only to its own element and every reduction is either exact
+//! (min, max) or done in a fixed order, so a run gives the same bits at any thread count.
+
+use super::grid::neighbour_pairs;
+use crate::math::{StateHasher, Vec2};
+use crate::model::contact::PairState;
+use crate::model::walls::servo_velocity;
+use crate::model::{Axis, Contact, ContactType, CrackMode, Laws, Model, Particles, Wall};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// A bond failure reported by the contact pass.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct BondFailure {
+    pub i: u32,
+    pub j: u32,
+    pub mode: CrackMode,
+    pub ctype: ContactType,
+    pub point: Vec2,
+    /// Unit vector along the line of centres.
+    pub normal: Vec2,
+    pub ri: f64,
+    pub rj: f64,
+    pub energy: f64,
+}
+
+#[inline]
+fn sign0(v: f64) -> f64 {
+    if v > 0.0 {
+        1.0
+    } else if v < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
+/// The mechanical state of a DEM assembly and the settings of its cycle.
+#[derive(Clone, Serialize, Deserialize)]
+pub struct World {
+    pub p: Particles,
+    /// Neighbour pairs and bonded pairs, sorted by (i, j).
+    pub contacts: Vec<Contact>,
+    pub walls: Vec<Wall>,
+    #[serde(skip, default = "default_laws")]
+    pub laws: Laws,
+    pub dt: f64,
+    pub time: f64,
+    pub steps: u64,
+    pub damping: f64,
+    pub dt_safety: f64,
+    pub density_scaling: bool,
+    /// Verlet skin (m).
+    pub skin: f64,
+    /// Servo gain and the largest wall displacement per step as a fraction of the skin.
+    pub servo_alpha: f64,
+    pub wall_step_fraction: f64,
+    /// Failures of the last step.
+    #[serde(skip)]
+    pub failures: Vec<BondFailure>,
+    #[serde(skip)]
+    ref_pos: Vec<Vec2>,
+    #[serde(skip)]
+    ref_radius: Vec<f64>,
+    #[serde(skip)]
+    ref_walls: Vec<f64>,
+    #[serde(skip)]
+    adj_start: Vec<u32>,
+    #[serde(skip)]
+    adj: Vec<u32>,
+    #[serde(skip)]
+    wall_near: Vec<Vec<u32>>,
+    #[serde(skip, default = "yes")]
+    needs_rebuild: bool,
+    /// Kinetic energy at the full step (set when `track_energy`).
+    #[serde(skip)]
+    pub track_energy: bool,
+    #[serde(skip)]
+    pub kinetic_full: f64,
+    /// Number of neighbour-list rebuilds (a performance counter).
+    #[serde(skip)]
+    pub rebuilds: u64,
+}
+
+fn yes() -> bool {
+    true
+}
+fn default_laws() -> Laws {
+    Laws::new(&crate::params::Material::default())
+}
+
+impl World {
+    pub fn new(p: Particles, laws: Laws, dt_safety: f64, damping: f64, skin: f64) -> Self {
+        let mut w = World {
+            p,
+            contacts: Vec::new(),
+            walls: Vec::new(),
+            laws,
+            dt: 0.0,
+            time: 0.0,
+            steps: 0,
+            damping,
+            dt_safety,
+            density_scaling: false,
+            skin,
+            servo_alpha: 0.5,
+            wall_step_fraction: 0.01,
+            failures: Vec::new(),
+            ref_pos: Vec::new(),
+            ref_radius: Vec::new(),
+            ref_walls: Vec::new(),
+            adj_start: Vec::new(),
+            adj: Vec::new(),
+            wall_near: Vec::new(),
+            needs_rebuild: true,
+            track_energy: false,
+            kinetic_full: 0.0,
+            rebuilds: 0,
+        };
+        w.p.ensure_buffers();
+        w.rebuild();
+        w
+    }
+
+    /// Restore what serialisation skips (laws come from the parameters).
+    pub fn restore(&mut self, laws: Laws) {
+        self.laws = laws;
+        self.p.ensure_buffers();
+        self.needs_rebuild = true;
+        self.rebuild();
+    }
+
+    /// Ask for a neighbour-list rebuild before the next step (after particles were added or
+    /// removed, radii changed, or walls moved by hand).
+    pub fn invalidate(&mut self) {
+        self.needs_rebuild = true;
+    }
+
+    /// Remove particles (and their contacts).
+    pub fn remove_particles(&mut self, keep: &[bool]) {
+        let map = self.p.retain(keep);
+        self.contacts.retain(|c| keep[c.i as usize] && keep[c.j as usize]);
+        for c in &mut self.contacts {
+            c.i = map[c.i as usize];
+            c.j = map[c.j as usize];
+        }
+        self.needs_rebuild = true;
+        self.rebuild();
+    }
+
+    /// Rebuild the neighbour list, keeping the state of persisting and bonded contacts, the
+    /// per-particle adjacency, the wall lists and the time step.
+    pub fn rebuild(&mut self) {
+        self.rebuilds += 1;
+        let pairs = neighbour_pairs(&self.p.pos, &self.p.radius, self.skin);
+        let old = std::mem::take(&mut self.contacts);
+        let mut merged = Vec::with_capacity(pairs.len() + 16);
+        let mut oi = old.into_iter().peekable();
+        for (i, j) in pairs {
+            while let Some(c) = oi.peek() {
+                if (c.i, c.j) < (i, j) {
+                    let c = oi.next().unwrap();
+                    if c.is_bonded() {
+                        merged.push(c);
+                    }
+                } else {
+                    break;
+                }
+            }
+            match oi.peek() {
+                Some(c) if (c.i, c.j) == (i, j) => merged.push(oi.next().unwrap()),
+                _ => {
+                    let (iu, ju) = (i as usize, j as usize);
+                    merged.push(Contact::new(
+                        i,
+                        j,
+                        ContactType::of(self.p.kind[iu], self.p.kind[ju]),
+                        self.p.radius[iu],
+                        self.p.radius[ju],
+                        &self.laws,
+                    ));
+                }
+            }
+        }
+        for c in oi {
+            if c.is_bonded() {
+                merged.push(c);
+            }
+        }
+        self.contacts = merged;
+        // adjacency (CSR): entry = contact index * 2 + side (1 = particle j)
+        let n = self.p.len();
+        let mut start = vec![0u32; n + 1];
+        for c in &self.contacts {
+            start[c.i as usize + 1] += 1;
+            start[c.j as usize + 1] += 1;
+        }
+        for k in 0..n {
+            start[k + 1] += start[k];
+        }
+        let mut fill = start.clone();
+        let mut adj = vec![0u32; start[n] as usize];
+        for (k, c) in self.contacts.iter().enumerate() {
+            adj[fill[c.i as usize] as usize] = (k as u32) << 1;
+            fill[c.i as usize] += 1;
+            adj[fill[c.j as usize] as usize] = ((k as u32) << 1) | 1;
+            fill[c.j as usize] += 1;
+        }
+        self.adj_start = start;
+        self.adj = adj;
+        self.wall_near = self
+            .walls
+            .iter()
+            .map(|w| {
+                (0..n as u32)
+                    .filter(|&i| {
+                        let c = match w.axis {
+                            Axis::X => self.p.pos[i as usize].x,
+                            Axis::Y => self.p.pos[i as usize].y,
+                        };
+                        w.overlap(c, self.p.radius[i as usize]) > -self.skin
+                    })
+                    .collect()
+            })
+            .collect();
+        self.ref_pos = self.p.pos.clone();
+        self.ref_radius = self.p.radius.clone();
+        self.ref_walls = self.walls.iter().map(|w| w.pos).collect();
+        self.update_time_step();
+        self.needs_rebuild = false;
+    }
+
+    /// Per-particle (translational, rotational) stiffness from its neighbour pairs and walls.
+    fn particle_stiffness(&self) -> Vec<(f64, f64)> {
+        let kw = 2.0 * self.laws.wall_ec;
+        let mut wall_k = vec![0.0; self.p.len()];
+        for near in &self.wall_near {
+            for &i in near {
+                wall_k[i as usize] += kw;
+            }
+        }
+        (0..self.p.len())
+            .into_par_iter()
+            .with_min_len(512)
+            .map(|i| {
+                let r = self.p.radius[i];
+                let (mut kt, mut kr) = (wall_k[i], 0.0);
+                for &e in &self.adj[self.adj_start[i] as usize..self.adj_start[i + 1] as usize] {
+                    let (a, b) = self.contacts[(e >> 1) as usize].stiffness_for(r);
+                    kt += a;
+                    kr += b;
+                }
+                (kt, kr)
+            })
+            .collect()
+    }
+
+    /// dt = safety * min_i min(sqrt(m_i/k_i), sqrt(I_i/k_rot_i)). Under density scaling the
+    /// inertial masses of the particles whose own critical step is below the median critical
+    /// step of the sediment grains are raised to it first.
+    pub fn update_time_step(&mut self) {
+        let k = self.particle_stiffness();
+        let crit = |m: f64, i: f64, (kt, kr): (f64, f64)| -> f64 {
+            let a = if kt > 0.0 { (m / kt).sqrt() } else { f64::INFINITY };
+            let b = if kr > 0.0 { (i / kr).sqrt() } else { f64::INFINITY };
+            a.min(b)
+        };
+        let n = self.p.len();
+        if self.density_scaling {
+            let mut own: Vec<f64> = (0..n)
+                .filter(|&i| self.p.kind[i] == crate::model::Kind::Sediment)
+                .map(|i| crit(self.p.mass[i], self.p.inertia[i], k[i]))
+                .filter(|v| v.is_finite())
+                .collect();
+            if own.is_empty() {
+                own = (0..n)
+                    .map(|i| crit(self.p.mass[i], self.p.inertia[i], k[i]))
+                    .filter(|v| v.is_finite())
+                    .collect();
+            }
+            own.sort_by(|a, b| a.partial_cmp(b).unwrap());
+            let tau = own.get(own.len() / 2).cloned().unwrap_or(0.0);
+            for (i, &(kt, kr)) in k.iter().enumerate() {
+                self.p.imass[i] = self.p.mass[i].max(kt * tau * tau);
+                self.p.iinertia[i] = self.p.inertia[i].max(kr * tau * tau);
+            }
+        } else {
+            self.p.imass.clone_from(&self.p.mass);
+            self.p.iinertia.clone_from(&self.p.inertia);
+        }
+        let dt = (0..n)
+            .map(|i| crit(self.p.imass[i], self.p.iinertia[i], k[i]))
+            .fold(f64::INFINITY, f64::min);
+        self.dt = if dt.is_finite() {
+            self.dt_safety * dt
+        } else {
+            // free particles only: any step resolves them; keep the previous or a tiny one
+            if self.dt > 0.0 {
+                self.dt
+            } else {
+                1e-9
+            }
+        };
+    }
+
+    /// Turn density scaling on or off (takes effect now).
+    pub fn set_density_scaling(&mut self, on: bool) {
+        self.density_scaling = on;
+        self.update_time_step();
+    }
+
+    /// One cycle of length `self.dt`.
+    pub fn step(&mut self) {
+        if self.needs_rebuild {
+            self.rebuild();
+        }
+        let dt = self.dt;
+        self.contact_pass(dt);
+        self.gather();
+        self.wall_pass();
+        self.servo(dt);
+        let maxd = self.integrate(dt);
+        for w in &mut self.walls {
+            w.pos += w.vel * dt;
+        }
+        self.time += dt;
+        self.steps += 1;
+        // rebuild criterion: no pair can have closed by more than the skin
+        let maxdr = self
+            .p
+            .radius
+            .iter()
+            .zip(&self.ref_radius)
+            .fold(0.0f64, |m, (a, b)| m.max(a - b));
+        let maxw = self
+            .walls
+            .iter()
+            .zip(&self.ref_walls)
+            .fold(0.0f64, |m, (w, r)| m.max((w.pos - r).abs()));
+        if 2.0 * (maxd + maxdr) > self.skin || maxd + maxdr + maxw > self.skin {
+            self.needs_rebuild = true;
+        }
+    }
+
+    fn contact_pass(&mut self, dt: f64) {
+        let p = &self.p;
+        let laws = &self.laws;
+        self.contacts
+            .par_iter_mut()
+            .with_min_len(512)
+            .for_each(|c| {
+                let (i, j) = (c.i as usize, c.j as usize);
+                let s = PairState {
+                    xi: p.pos[i],
+                    xj: p.pos[j],
+                    vi: p.vel[i],
+                    vj: p.vel[j],
+                    wi: p.omega[i],
+                    wj: p.omega[j],
+                    ri: p.radius[i],
+                    rj: p.radius[j],
+                };
+                c.evaluate(&s, dt, laws);
+            });
+        self.failures.clear();
+        let failed: Vec<usize> = self
+            .contacts
+            .par_iter()
+            .enumerate()
+            .with_min_len(1024)
+            .filter(|(_, c)| c.failed.is_some())
+            .map(|(k, _)| k)
+            .collect();
+        for k in failed {
+            let c = &self.contacts[k];
+            let (i, j) = (c.i as usize, c.j as usize);
+            let d = self.p.pos[j] - self.p.pos[i];
+            let dist = d.norm();
+            let n = d * (1.0 / dist);
+            let (ri, rj) = (self.p.radius[i], self.p.radius[j]);
+            let overlap = ri + rj - dist;
+            self.failures.push(BondFailure {
+                i: c.i,
+                j: c.j,
+                mode: c.failed.unwrap(),
+                ctype: c.ctype,
+                point: self.p.pos[i] + n * (ri - 0.5 * overlap),
+                normal: n,
+                ri,
+                rj,
+                energy: c.released,
+            });
+        }
+    }
+
+    fn gather(&mut self) {
+        let contacts = &self.contacts;
+        let adj = &self.adj;
+        let start = &self.adj_start;
+        let ext = &self.p.ext_force;
+        self.p
+            .force
+            .par_iter_mut()
+            .zip(self.p.moment.par_iter_mut())
+            .enumerate()
+            .with_min_len(512)
+            .for_each(|(i, (f, m))| {
+                let mut fs = ext[i];
+                let mut ms = 0.0;
+                for &e in &adj[start[i] as usize..start[i + 1] as usize] {
+                    let c = &contacts[(e >> 1) as usize];
+                    if e & 1 == 1 {
+                        fs += c.force_j;
+                        ms += c.mom_j;
+                    } else {
+                        fs -= c.force_j;
+                        ms += c.mom_i;
+                    }
+                }
+                *f = fs;
+                *m = ms;
+            });
+    }
+
+    fn wall_pass(&mut self) {
+        let kw = 2.0 * self.laws.wall_ec;
+        for (w, near) in self.walls.iter_mut().zip(&self.wall_near) {
+            w.force = 0.0;
+            w.stiffness = 0.0;
+            w.contacts = 0;
+            for &i in near {
+                let i = i as usize;
+                let c = match w.axis {
+                    Axis::X => self.p.pos[i].x,
+                    Axis::Y => self.p.pos[i].y,
+                };
+                let ov = w.overlap(c, self.p.radius[i]);
+                if ov > 0.0 {
+                    let f = kw * ov;
+                    match w.axis {
+                        Axis::X => self.p.force[i].x += w.normal * f,
+                        Axis::Y => self.p.force[i].y += w.normal * f,
+                    }
+                    w.force += f;
+                    w.stiffness += kw;
+                    w.contacts += 1;
+                }
+            }
+        }
+    }
+
+    /// The length over which a wall's force is spread: the distance between the two walls of
+    /// the other axis when there are two, otherwise the particles' extent.
+    pub fn wall_length(&self, k: usize) -> f64 {
+        let axis = self.walls[k].axis;
+        let other: Vec<f64> = self
+            .walls
+            .iter()
+            .filter(|w| w.axis != axis)
+            .map(|w| w.pos)
+            .collect();
+        if other.len() >= 2 {
+            let lo = other.iter().cloned().fold(f64::MAX, f64::min);
+            let hi = other.iter().cloned().fold(f64::MIN, f64::max);
+            hi - lo
+        } else {
+            let (lo, hi) = self.extent(axis == Axis::X);
+            hi - lo
+        }
+    }
+
+    /// Extent of the particles along y (`along_y`) or x.
+    pub fn extent(&self, along_y: bool) -> (f64, f64) {
+        let mut lo = f64::MAX;
+        let mut hi = f64::MIN;
+        for (p, r) in self.p.pos.iter().zip(&self.p.radius) {
+            let c = if along_y { p.y } else { p.x };
+            lo = lo.min(c - r);
+            hi = hi.max(c + r);
+        }
+        (lo, hi)
+    }
+
+    /// Stress on wall k (force over its length).
+    pub fn wall_stress(&self, k: usize) -> f64 {
+        self.walls[k].force / self.wall_length(k)
+    }
+
+    fn servo(&mut self, dt: f64) {
+        let vmax = self.wall_step_fraction * self.skin / dt;
+        for k in 0..self.walls.len() {
+            if let Some(target) = self.walls[k].servo {
+                let len = self.wall_length(k);
+                let v = servo_velocity(&self.walls[k], target, len, dt, self.servo_alpha, vmax);
+                self.walls[k].vel = v;
+            }
+        }
+    }
+
+    /// Central-difference update with local non-viscous damping. Returns the largest
+    /// displacement since the last rebuild.
+    fn integrate(&mut self, dt: f64) -> f64 {
+        let alpha = self.damping;
+        let track = self.track_energy;
+        let p = &mut self.p;
+        let ref_pos = &self.ref_pos;
+        let res: Vec<(f64, f64)> = p
+            .pos
+            .par_iter_mut()
+            .zip(p.vel.par_iter_mut())
+            .zip(p.omega.par_iter_mut())
+            .zip(p.theta.par_iter_mut())
+            .enumerate()
+            .with_min_len(512)
+            .map(|(i, (((x, v), w), th))| {
+                let f = p.force[i];
+                let m = p.moment[i];
+                let fd = Vec2::new(
+                    f.x - alpha * f.x.abs() * sign0(v.x),
+                    f.y - alpha * f.y.abs() * sign0(v.y),
+                );
+                let md = m - alpha * m.abs() * sign0(*w);
+                let v_old = *v;
+                let w_old = *w;
+                *v += fd * (dt / p.imass[i]);
+                *w += md * (dt / p.iinertia[i]);
+                *x += *v * dt;
+                *th += *w * dt;
+                let ke = if track {
+                    let vm = (v_old + *v) * 0.5;
+                    let wm = 0.5 * (w_old + *w);
+                    0.5 * p.imass[i] * vm.norm2() + 0.5 * p.iinertia[i] * wm * wm
+                } else {
+                    0.0
+                };
+                ((*x - ref_pos[i]).norm2(), ke)
+            })
+            .collect();
+        let mut maxd2 = 0.0f64;
+        let mut ke = 0.0;
+        for (d2, e) in res {
+            maxd2 = maxd2.max(d2);
+            ke += e;
+        }
+        self.kinetic_full = ke;
+        maxd2.sqrt()
+    }
+
+    /// Strain energy in all contacts and walls at the last evaluation.
+    pub fn strain_energy(&self) -> f64 {
+        let mut e: f64 = self.contacts.iter().map(|c| c.strain_energy()).sum();
+        let kw = 2.0 * self.laws.wall_ec;
+        for (w, near) in self.walls.iter().zip(&self.wall_near) {
+            for &i in near {
+                let i = i as usize;
+                let c = match w.axis {
+                    Axis::X => self.p.pos[i].x,
+                    Axis::Y => self.p.pos[i].y,
+                };
+                let ov = w.overlap(c, self.p.radius[i]);
+                if ov > 0.0 {
+                    e += 0.5 * kw * ov * ov;
+                }
+            }
+        }
+        e
+    }
+
+    /// Mean unbalanced force over mean contact force (0 when there are no contact forces).
+    pub fn unbalanced_force_ratio(&self) -> f64 {
+        let n = self.p.len().max(1) as f64;
+        let fu: f64 = self.p.force.iter().map(|f| f.norm()).sum::<f64>() / n;
+        let mut fc = 0.0;
+        let mut nc = 0usize;
+        for c in &self.contacts {
+            let f = c.force_j.norm();
+            if f > 0.0 {
+                fc += f;
+                nc += 1;
+            }
+        }
+        if nc == 0 {
+            return if fu > 0.0 { f64::INFINITY } else { 0.0 };
+        }
+        fu / (fc / nc as f64)
+    }
+
+    /// Contacts that touch or are bonded.
+    pub fn active_contacts(&self) -> usize {
+        self.contacts
+            .iter()
+            .filter(|c| c.is_bonded() || c.force_j != Vec2::ZERO)
+            .count()
+    }
+
+    pub fn bond_counts(&self) -> (usize, usize) {
+        let fj = self
+            .contacts
+            .iter()
+            .filter(|c| c.model == Model::FlatJoint)
+            .count();
+        let pb = self
+            .contacts
+            .iter()
+            .filter(|c| c.model == Model::ParallelBond)
+            .count();
+        (fj, pb)
+    }
+
+    /// Hash of the whole mechanical state (positions, velocities, rotations, contact state,
+    /// walls, time): two runs agree bit for bit iff their hashes agree (up to collisions).
+    pub fn state_hash(&self) -> u64 {
+        let mut h = StateHasher::default();
+        for i in 0..self.p.len() {
+            h.f64(self.p.pos[i].x);
+            h.f64(self.p.pos[i].y);
+            h.f64(self.p.vel[i].x);
+            h.f64(self.p.vel[i].y);
+            h.f64(self.p.omega[i]);
+            h.f64(self.p.theta[i]);
+        }
+        for c in &self.contacts {
+            h.u64(((c.i as u64) << 32) | c.j as u64);
+            h.u64(c.model as u64);
+            h.f64(c.fs);
+            h.f64(c.mr);
+            h.f64(c.fbs);
+            h.f64(c.mb);
+        }
+        for w in &self.walls {
+            h.f64(w.pos);
+            h.f64(w.vel);
+        }
+        h.f64(self.time);
+        h.finish()
+    }
+
+    /// Detect a broken state: non-finite positions or velocities, or particles far outside the
+    /// region `[lo, hi]` (escape).
+    pub fn check_health(&self, lo: Vec2, hi: Vec2) -> Result<(), String> {
+        let span = (hi - lo).norm();
+        for i in 0..self.p.len() {
+            let x = self.p.pos[i];
+            let v = self.p.vel[i];
+            if !(x.x.is_finite() && x.y.is_finite() && v.x.is_finite() && v.y.is_finite()) {
+                return Err(format!("particle {i} has a non-finite position or velocity"));
+            }
+            if x.x < lo.x - span || x.x > hi.x + span || x.y < lo.y - span || x.y > hi.y + span
+            {
+                return Err(format!(
+                    "particle {i} left the sample region (at {:.3e}, {:.3e})",
+                    x.x, x.y
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Install bonds on every pair whose surface gap is below `gap` (flat joints on s_s,
+    /// parallel bonds on s_h and h_h). Returns the number installed.
+    pub fn install_bonds(&mut self, gap: f64) -> usize {
+        if gap > self.skin {
+            // the neighbour list must reach the installation gap
+            self.skin = gap * 1.0001;
+        }
+        self.rebuild();
+        let mut n = 0;
+        for c in &mut self.contacts {
+            if c.is_bonded() {
+                continue;
+            }
+            let (i, j) = (c.i as usize, c.j as usize);
+            let d = (self.p.pos[j] - self.p.pos[i]).norm();
+            let g = d - self.p.radius[i] - self.p.radius[j];
+            if g < gap {
+                c.install_bond(d, self.p.radius[i], self.p.radius[j], &self.laws);
+                n += 1;
+            }
+        }
+        self.rebuild();
+        n
+    }
+}

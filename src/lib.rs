@@ -1,0 +1,11 @@
+//! hbsfrac: a 2D bonded-disk discrete-element model of hydrate-bearing sediments
+//! (Liang et al., Energies 2023, 16, 7502), with the dry calibration scenes.
+
+pub mod engine;
+pub mod error;
+pub mod math;
+pub mod model;
+pub mod params;
+
+pub use error::{Error, Result};
+pub use params::Params;

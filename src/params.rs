@@ -1,0 +1,520 @@
+//! Parameters: serde structs with the paper's defaults (Liang et al. 2023, Table 1) and
+//! validation that names the field and its allowed range.
+//!
+//! Every struct denies unknown fields, so a misspelt key in a JSON parameter file is an error,
+//! not a silently ignored value.
+
+use crate::error::{Error, Result};
+use serde::{Deserialize, Serialize};
+
+/// Highest hydrate saturation the packing supports. Sh sets the hydrate-to-sediment area
+/// ratio of a jammed mixture whose porosity is about 0.15 (SPEC section 1): the hydrate area
+/// fraction is `Sh*n_m/(1 - Sh)`, so at Sh = 0.75 hydrate fills ~45 % of the box and sediment
+/// only ~40 %; beyond that the sediment no longer forms a skeleton and the model (bonded
+/// sediment with hydrate in its pores) stops meaning what it says.
+pub const SH_MAX: f64 = 0.75;
+
+/// Which scene to run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum SceneKind {
+    #[default]
+    Brazilian,
+    Biaxial,
+}
+
+impl SceneKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            SceneKind::Brazilian => "brazilian",
+            SceneKind::Biaxial => "biaxial",
+        }
+    }
+}
+
+impl std::str::FromStr for SceneKind {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "brazilian" => Ok(SceneKind::Brazilian),
+            "biaxial" => Ok(SceneKind::Biaxial),
+            other => Err(Error::param(
+                "scene",
+                other,
+                "one of: brazilian, biaxial (hf arrives with the fluid coupling)",
+            )),
+        }
+    }
+}
+
+/// Flat joint between two sediment grains (the paper's no-moment form).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FlatJointParams {
+    /// Effective modulus Ec (Pa).
+    pub ec: f64,
+    /// Normal-to-shear stiffness ratio.
+    pub kr: f64,
+    /// Friction coefficient of the joint. The paper's no-moment flat joint is either bonded
+    /// (no slip) or broken (then the contact is rolling-resistance linear), so this value is
+    /// carried for the element form of the joint and not used by the default law.
+    pub mu: f64,
+    /// Tensile strength sigma_c (Pa).
+    pub tensile_strength: f64,
+    /// Cohesion c (Pa).
+    pub cohesion: f64,
+    /// Friction angle phi (degrees).
+    pub friction_angle_deg: f64,
+    /// Bond radius multiplier lambda (Rb = lambda * rmin).
+    pub radius_multiplier: f64,
+}
+
+impl Default for FlatJointParams {
+    fn default() -> Self {
+        FlatJointParams {
+            ec: 3.8e7,
+            kr: 1.5,
+            mu: 0.25,
+            tensile_strength: 2.1e6,
+            cohesion: 2.1e6,
+            friction_angle_deg: 10.0,
+            radius_multiplier: 1.0,
+        }
+    }
+}
+
+/// Linear parallel bond at sediment-hydrate and hydrate-hydrate contacts.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ParallelBondParams {
+    /// Effective modulus of the linear part Ec (Pa).
+    pub ec: f64,
+    /// Normal-to-shear stiffness ratio of the linear part.
+    pub kr: f64,
+    /// Friction coefficient of the linear part.
+    pub mu: f64,
+    /// Bond effective modulus Ecb (Pa).
+    pub ecb: f64,
+    /// Bond normal-to-shear stiffness ratio.
+    pub krb: f64,
+    /// Bond tensile strength sigma_c (Pa).
+    pub tensile_strength: f64,
+    /// Bond cohesion c (Pa).
+    pub cohesion: f64,
+    /// Bond friction angle phi (degrees).
+    pub friction_angle_deg: f64,
+    /// Bond radius multiplier lambda.
+    pub radius_multiplier: f64,
+}
+
+impl Default for ParallelBondParams {
+    fn default() -> Self {
+        ParallelBondParams {
+            ec: 4.2e8,
+            kr: 1.5,
+            mu: 0.04,
+            ecb: 4.2e8,
+            krb: 1.5,
+            tensile_strength: 2.4e7,
+            cohesion: 2.4e7,
+            friction_angle_deg: 10.0,
+            radius_multiplier: 1.0,
+        }
+    }
+}
+
+/// Rolling-resistance linear model: unbonded contacts and every contact whose bond broke.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RollingParams {
+    pub ec: f64,
+    pub kr: f64,
+    pub mu: f64,
+    /// Rolling resistance coefficient mu_r.
+    pub mu_r: f64,
+}
+
+impl Default for RollingParams {
+    fn default() -> Self {
+        RollingParams {
+            ec: 3.8e7,
+            kr: 1.5,
+            mu: 1.0,
+            mu_r: 1.0,
+        }
+    }
+}
+
+/// The material: contact laws of Table 1 plus the wall contact.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Material {
+    pub flat_joint: FlatJointParams,
+    pub parallel_bond: ParallelBondParams,
+    pub rolling: RollingParams,
+    /// Effective modulus of the frictionless linear wall-particle contact (Pa); kn = 2*Ec.
+    pub wall_ec: f64,
+    /// Installation gap gr (m): bonds are installed on every pair whose surface gap is below it.
+    pub install_gap: f64,
+}
+
+impl Default for Material {
+    fn default() -> Self {
+        Material {
+            flat_joint: FlatJointParams::default(),
+            parallel_bond: ParallelBondParams::default(),
+            rolling: RollingParams::default(),
+            wall_ec: 3.8e7,
+            install_gap: 1.0e-5,
+        }
+    }
+}
+
+/// Sediment size distribution: a log-normal in r truncated to [r_min, r_max], whose location
+/// is solved so that the median of the truncated distribution is exactly `r_median`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SizeDistribution {
+    pub r_min: f64,
+    pub r_max: f64,
+    pub r_median: f64,
+    /// Standard deviation of ln(r) before truncation.
+    pub log_sigma: f64,
+}
+
+impl Default for SizeDistribution {
+    fn default() -> Self {
+        SizeDistribution {
+            r_min: 1.0e-4,
+            r_max: 2.0e-4,
+            r_median: 1.13e-4,
+            log_sigma: 0.5,
+        }
+    }
+}
+
+/// How the bonded sample is made (SPEC section 1, sample preparation).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SampleParams {
+    /// Hydrate saturation Sh = A_h / (A_box - A_s), measured on the bonded sample.
+    pub hydrate_saturation: f64,
+    pub sediment: SizeDistribution,
+    pub hydrate_radius: f64,
+    pub sediment_density: f64,
+    pub hydrate_density: f64,
+    /// Isotropic wall stress (Pa) at which the mixture is jammed and the bonds are installed.
+    pub install_stress: f64,
+    /// Solid area fraction at which the disks are generated (at reduced radii) and grown.
+    pub generation_fraction: f64,
+    /// Equilibrium criterion: mean unbalanced force over mean contact force.
+    pub ufr_tolerance: f64,
+    /// Relative tolerance of the servo wall stresses.
+    pub stress_tolerance: f64,
+    /// Tolerance on the measured hydrate saturation (absolute).
+    pub saturation_tolerance: f64,
+    /// Cap on the cycles of one preparation stage.
+    pub max_stage_steps: u64,
+}
+
+impl Default for SampleParams {
+    fn default() -> Self {
+        SampleParams {
+            hydrate_saturation: 0.55,
+            sediment: SizeDistribution::default(),
+            hydrate_radius: 4.0e-5,
+            sediment_density: 2650.0,
+            hydrate_density: 320.0,
+            install_stress: 1.0e5,
+            generation_fraction: 0.80,
+            ufr_tolerance: 5e-3,
+            stress_tolerance: 0.01,
+            saturation_tolerance: 0.004,
+            max_stage_steps: 300_000,
+        }
+    }
+}
+
+/// Numerical settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Numerics {
+    /// dt = safety * min_i sqrt(m_i/k_i) (and the rotational analogue).
+    pub dt_safety: f64,
+    /// Local non-viscous damping coefficient.
+    pub damping: f64,
+    /// Density scaling during the loading stage of a scene (quasi-static scenes only).
+    pub density_scaling: bool,
+    /// Density scaling during sample preparation (the stages end in static equilibrium).
+    pub prep_density_scaling: bool,
+    /// Verlet skin of the neighbour list, as a fraction of the smallest radius.
+    pub skin_fraction: f64,
+    /// Worker threads; 0 means all available cores. Results do not depend on it.
+    pub threads: usize,
+}
+
+impl Default for Numerics {
+    fn default() -> Self {
+        Numerics {
+            dt_safety: 0.5,
+            damping: 0.7,
+            density_scaling: false,
+            prep_density_scaling: true,
+            skin_fraction: 0.3,
+            threads: 0,
+        }
+    }
+}
+
+/// The Brazilian test: a disk between two platens closing at constant velocity.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BrazilianParams {
+    pub diameter: f64,
+    /// Velocity of each platen (m/s).
+    pub platen_velocity: f64,
+    /// The test ends when the platen force has fallen to this fraction of its peak.
+    pub stop_fraction: f64,
+    /// ... or when the platens have closed by this fraction of the diameter.
+    pub max_strain: f64,
+}
+
+impl Default for BrazilianParams {
+    fn default() -> Self {
+        BrazilianParams {
+            diameter: 1.0e-2,
+            platen_velocity: 0.02,
+            stop_fraction: 0.5,
+            max_strain: 0.05,
+        }
+    }
+}
+
+/// The drained biaxial test.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BiaxialParams {
+    pub width: f64,
+    pub height: f64,
+    /// Lateral servo stress (Pa).
+    pub confining_stress: f64,
+    /// Axial strain rate (1/s).
+    pub strain_rate: f64,
+    /// The test ends at this axial strain.
+    pub max_strain: f64,
+    /// Rows of the stress-strain curve.
+    pub curve_points: usize,
+}
+
+impl Default for BiaxialParams {
+    fn default() -> Self {
+        BiaxialParams {
+            width: 5.0e-3,
+            height: 1.0e-2,
+            confining_stress: 1.0e6,
+            strain_rate: 2.0,
+            max_strain: 0.04,
+            curve_points: 200,
+        }
+    }
+}
+
+/// Everything a run depends on.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct Params {
+    pub scene: SceneKind,
+    pub seed: u64,
+    pub sample: SampleParams,
+    pub material: Material,
+    pub numerics: Numerics,
+    pub brazilian: BrazilianParams,
+    pub biaxial: BiaxialParams,
+}
+
+struct Check<'a> {
+    prefix: &'a str,
+}
+
+impl Check<'_> {
+    fn name(&self, f: &str) -> String {
+        if self.prefix.is_empty() {
+            f.to_string()
+        } else {
+            format!("{}.{}", self.prefix, f)
+        }
+    }
+    /// lo < v <= hi (open below) when `open_lo`, else lo <= v <= hi.
+    fn range(&self, f: &str, v: f64, lo: f64, hi: f64, open_lo: bool) -> Result<()> {
+        let ok = v.is_finite() && (if open_lo { v > lo } else { v >= lo }) && v <= hi;
+        if ok {
+            Ok(())
+        } else {
+            let lb = if open_lo { "(" } else { "[" };
+            Err(Error::param(
+                &self.name(f),
+                v,
+                format!("must be a finite number in {lb}{lo:e}, {hi:e}]"),
+            ))
+        }
+    }
+    fn positive(&self, f: &str, v: f64, hi: f64) -> Result<()> {
+        self.range(f, v, 0.0, hi, true)
+    }
+}
+
+impl FlatJointParams {
+    fn validate(&self, c: &Check) -> Result<()> {
+        c.positive("ec", self.ec, 1e13)?;
+        c.positive("kr", self.kr, 100.0)?;
+        c.range("mu", self.mu, 0.0, 10.0, false)?;
+        c.positive("tensile_strength", self.tensile_strength, 1e10)?;
+        c.positive("cohesion", self.cohesion, 1e10)?;
+        c.range("friction_angle_deg", self.friction_angle_deg, 0.0, 89.0, false)?;
+        c.positive("radius_multiplier", self.radius_multiplier, 1.0)
+    }
+}
+
+impl ParallelBondParams {
+    fn validate(&self, c: &Check) -> Result<()> {
+        c.positive("ec", self.ec, 1e13)?;
+        c.positive("kr", self.kr, 100.0)?;
+        c.range("mu", self.mu, 0.0, 10.0, false)?;
+        c.positive("ecb", self.ecb, 1e13)?;
+        c.positive("krb", self.krb, 100.0)?;
+        c.positive("tensile_strength", self.tensile_strength, 1e10)?;
+        c.positive("cohesion", self.cohesion, 1e10)?;
+        c.range("friction_angle_deg", self.friction_angle_deg, 0.0, 89.0, false)?;
+        c.positive("radius_multiplier", self.radius_multiplier, 1.0)
+    }
+}
+
+impl Params {
+    /// Check every field; the error names the field (by its path) and its allowed range.
+    pub fn validate(&self) -> Result<()> {
+        let m = &self.material;
+        m.flat_joint.validate(&Check {
+            prefix: "material.flat_joint",
+        })?;
+        m.parallel_bond.validate(&Check {
+            prefix: "material.parallel_bond",
+        })?;
+        let c = Check {
+            prefix: "material.rolling",
+        };
+        c.positive("ec", m.rolling.ec, 1e13)?;
+        c.positive("kr", m.rolling.kr, 100.0)?;
+        c.range("mu", m.rolling.mu, 0.0, 10.0, false)?;
+        c.range("mu_r", m.rolling.mu_r, 0.0, 10.0, false)?;
+        let c = Check {
+            prefix: "material",
+        };
+        c.positive("wall_ec", m.wall_ec, 1e13)?;
+        c.range("install_gap", m.install_gap, 0.0, 1e-3, false)?;
+
+        let s = &self.sample;
+        let c = Check { prefix: "sample" };
+        c.range("hydrate_saturation", s.hydrate_saturation, 0.0, SH_MAX, false)?;
+        c.positive("hydrate_radius", s.hydrate_radius, 1e-2)?;
+        c.positive("sediment_density", s.sediment_density, 1e5)?;
+        c.positive("hydrate_density", s.hydrate_density, 1e5)?;
+        c.positive("install_stress", s.install_stress, 1e8)?;
+        c.range("generation_fraction", s.generation_fraction, 0.5, 0.9, false)?;
+        c.positive("ufr_tolerance", s.ufr_tolerance, 0.5)?;
+        c.positive("stress_tolerance", s.stress_tolerance, 0.5)?;
+        c.range("saturation_tolerance", s.saturation_tolerance, 1e-4, 0.05, false)?;
+        if s.max_stage_steps < 1000 || s.max_stage_steps > 100_000_000 {
+            return Err(Error::param(
+                "sample.max_stage_steps",
+                s.max_stage_steps,
+                "must be an integer in [1000, 1e8]",
+            ));
+        }
+        let d = &s.sediment;
+        let c = Check {
+            prefix: "sample.sediment",
+        };
+        c.positive("r_min", d.r_min, 1e-2)?;
+        c.range("r_max", d.r_max, d.r_min, 1e-2, true)?;
+        c.range("r_median", d.r_median, d.r_min, d.r_max, true)?;
+        if d.r_median >= d.r_max {
+            return Err(Error::param(
+                "sample.sediment.r_median",
+                d.r_median,
+                format!("must lie strictly between r_min = {:e} and r_max = {:e}", d.r_min, d.r_max),
+            ));
+        }
+        c.range("log_sigma", d.log_sigma, 0.01, 3.0, false)?;
+
+        let n = &self.numerics;
+        let c = Check { prefix: "numerics" };
+        // The stability limit of central differences on a particle with stiffness k is
+        // 2*sqrt(m/k); neighbours moving in antiphase lower it to about sqrt(2)*sqrt(m/k).
+        // A safety above 1 is refused: it is at or past that limit for a typical contact.
+        c.positive("dt_safety", n.dt_safety, 1.0)?;
+        c.range("damping", n.damping, 0.0, 0.99, false)?;
+        c.range("skin_fraction", n.skin_fraction, 0.02, 2.0, false)?;
+        if n.threads > 1024 {
+            return Err(Error::param(
+                "numerics.threads",
+                n.threads,
+                "must be in [0, 1024] (0 = all cores)",
+            ));
+        }
+
+        let b = &self.brazilian;
+        let c = Check { prefix: "brazilian" };
+        let rmax = d.r_max.max(s.hydrate_radius);
+        c.range("diameter", b.diameter, 10.0 * rmax, 1.0, false)?;
+        c.positive("platen_velocity", b.platen_velocity, 10.0)?;
+        c.range("stop_fraction", b.stop_fraction, 0.0, 0.99, false)?;
+        c.positive("max_strain", b.max_strain, 0.5)?;
+
+        let x = &self.biaxial;
+        let c = Check { prefix: "biaxial" };
+        c.range("width", x.width, 10.0 * rmax, 1.0, false)?;
+        c.range("height", x.height, 10.0 * rmax, 1.0, false)?;
+        c.positive("confining_stress", x.confining_stress, 5e7)?;
+        c.positive("strain_rate", x.strain_rate, 1e3)?;
+        c.positive("max_strain", x.max_strain, 0.5)?;
+        if x.curve_points < 2 || x.curve_points > 1_000_000 {
+            return Err(Error::param(
+                "biaxial.curve_points",
+                x.curve_points,
+                "must be an integer in [2, 1e6]",
+            ));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    #[test]
+    fn defaults_are_valid() {
+        Params::default().validate().unwrap();
+    }
+    #[test]
+    fn bad_values_name_the_field_and_range() {
+        let mut p = Params::default();
+        p.sample.hydrate_saturation = 0.9;
+        let e = p.validate().unwrap_err().to_string();
+        assert!(e.contains("sample.hydrate_saturation"), "{e}");
+        assert!(e.contains("7.5e-1"), "{e}");
+        let mut p = Params::default();
+        p.material.flat_joint.tensile_strength = f64::NAN;
+        let e = p.validate().unwrap_err().to_string();
+        assert!(e.contains("material.flat_joint.tensile_strength"), "{e}");
+        let mut p = Params::default();
+        p.numerics.dt_safety = 1.5;
+        assert!(p.validate().unwrap_err().to_string().contains("dt_safety"));
+    }
+    #[test]
+    fn unknown_keys_are_refused() {
+        let e = serde_json::from_str::<Params>(r#"{"sample": {"hydrate_saturaton": 0.3}}"#)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("hydrate_saturaton"), "{e}");
+    }
+}
