@@ -17,6 +17,9 @@ pub enum Error {
     /// The explicit integration went unstable (NaN, energy growth, escaping particles).
     #[error("numerical instability at t = {time:e} s (step {step}): {what}")]
     Unstable { time: f64, step: u64, what: String },
+    /// A stage did not reach its end criterion within its cycle budget.
+    #[error("{stage} did not converge: {what}")]
+    NotConverged { stage: String, what: String },
     #[error("I/O error on {path}: {source}")]
     Io {
         path: String,

@@ -9,3 +9,5 @@ pub mod params;
 
 pub use error::{Error, Result};
 pub use params::Params;
+pub mod monitor;
+pub mod sample;

@@ -1,0 +1,104 @@
+//! Microcrack records and counts. The hydraulic-fracturing scene reuses this monitor.
+
+use crate::engine::BondFailure;
+use crate::model::{ContactType, CrackMode};
+use serde::{Deserialize, Serialize};
+
+/// One bond failure.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct CrackRecord {
+    pub time: f64,
+    pub x: f64,
+    pub y: f64,
+    /// Crack length: the pipe length of the contact, Lp = 4*r1*r2/(r1 + r2) (SPEC section 3).
+    pub length: f64,
+    /// Orientation of the crack (perpendicular to the line of centres), degrees from x in
+    /// [0, 180).
+    pub orientation_deg: f64,
+    pub mode: CrackMode,
+    pub contact_type: ContactType,
+    /// Strain energy released by the failure (J per metre).
+    pub energy: f64,
+}
+
+impl CrackRecord {
+    pub fn from_failure(time: f64, f: &BondFailure) -> Self {
+        let t = f.normal.perp();
+        let mut ang = libm::atan2(t.y, t.x).to_degrees();
+        if ang < 0.0 {
+            ang += 180.0;
+        }
+        if ang >= 180.0 {
+            ang -= 180.0;
+        }
+        CrackRecord {
+            time,
+            x: f.point.x,
+            y: f.point.y,
+            length: 4.0 * f.ri * f.rj / (f.ri + f.rj),
+            orientation_deg: ang,
+            mode: f.mode,
+            contact_type: f.ctype,
+            energy: f.energy,
+        }
+    }
+}
+
+/// Crack counts by mode and contact type.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+pub struct CrackCounts {
+    pub total: u64,
+    pub tensile: u64,
+    pub shear: u64,
+    pub ss: u64,
+    pub sh: u64,
+    pub hh: u64,
+    pub ss_tensile: u64,
+    pub ss_shear: u64,
+    pub sh_tensile: u64,
+    pub sh_shear: u64,
+    pub hh_tensile: u64,
+    pub hh_shear: u64,
+}
+
+impl CrackCounts {
+    pub fn add(&mut self, mode: CrackMode, t: ContactType) {
+        self.total += 1;
+        let tens = mode == CrackMode::Tensile;
+        if tens {
+            self.tensile += 1;
+        } else {
+            self.shear += 1;
+        }
+        let (n, nt, ns) = match t {
+            ContactType::SS => (&mut self.ss, &mut self.ss_tensile, &mut self.ss_shear),
+            ContactType::SH => (&mut self.sh, &mut self.sh_tensile, &mut self.sh_shear),
+            ContactType::HH => (&mut self.hh, &mut self.hh_tensile, &mut self.hh_shear),
+        };
+        *n += 1;
+        if tens {
+            *nt += 1;
+        } else {
+            *ns += 1;
+        }
+    }
+}
+
+/// Keeps the cracks of the current stage; preparation damage is kept apart.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct CrackMonitor {
+    pub records: Vec<CrackRecord>,
+    pub counts: CrackCounts,
+    pub energy: f64,
+}
+
+impl CrackMonitor {
+    pub fn record(&mut self, time: f64, failures: &[BondFailure]) {
+        for f in failures {
+            let r = CrackRecord::from_failure(time, f);
+            self.counts.add(r.mode, r.contact_type);
+            self.energy += r.energy;
+            self.records.push(r);
+        }
+    }
+}

@@ -1,0 +1,124 @@
+//! On-disk cache of prepared samples, keyed by everything a sample depends on.
+//!
+//! The cache lives in `$HBSFRAC_CACHE_DIR`, else `$XDG_CACHE_HOME/hbsfrac`, else
+//! `$HOME/.cache/hbsfrac`; set `HBSFRAC_CACHE_DIR=off` to disable it. Files are written to a
+//! temporary name and renamed, so a reader never sees a partial file; a file whose stored key
+//! differs from the requested one (a hash collision, or another build) is ignored.
+
+use super::{Sample, SAMPLE_FORMAT};
+use crate::error::{Error, Result};
+use crate::math::fnv1a;
+use crate::model::Laws;
+use crate::params::Params;
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+
+/// Everything that determines a prepared sample.
+#[derive(Serialize)]
+struct Key<'a> {
+    format: &'a str,
+    version: &'a str,
+    stage: &'a str,
+    width: f64,
+    height: f64,
+    seed: u64,
+    sample: &'a crate::params::SampleParams,
+    material: &'a crate::params::Material,
+    dt_safety: f64,
+    damping: f64,
+    skin_fraction: f64,
+    prep_density_scaling: bool,
+    extra: &'a str,
+}
+
+#[derive(Serialize, Deserialize)]
+struct Stored {
+    key: String,
+    sample: Sample,
+}
+
+/// The cache directory, or None when caching is off or no location is known.
+pub fn cache_dir() -> Option<PathBuf> {
+    if let Ok(d) = std::env::var("HBSFRAC_CACHE_DIR") {
+        if d == "off" || d.is_empty() {
+            return None;
+        }
+        return Some(PathBuf::from(d));
+    }
+    if let Ok(d) = std::env::var("XDG_CACHE_HOME") {
+        if !d.is_empty() {
+            return Some(PathBuf::from(d).join("hbsfrac"));
+        }
+    }
+    std::env::var("HOME")
+        .ok()
+        .filter(|h| !h.is_empty())
+        .map(|h| PathBuf::from(h).join(".cache").join("hbsfrac"))
+}
+
+/// The key string of a sample preparation stage.
+pub fn key(params: &Params, stage: &str, width: f64, height: f64, extra: &str) -> String {
+    let k = Key {
+        format: SAMPLE_FORMAT,
+        version: env!("CARGO_PKG_VERSION"),
+        stage,
+        width,
+        height,
+        seed: params.seed,
+        sample: &params.sample,
+        material: &params.material,
+        dt_safety: params.numerics.dt_safety,
+        damping: params.numerics.damping,
+        skin_fraction: params.numerics.skin_fraction,
+        prep_density_scaling: params.numerics.prep_density_scaling,
+        extra,
+    };
+    serde_json::to_string(&k).expect("key serialises")
+}
+
+/// Load the sample for `key` from the cache, or make it with `make` and store it.
+/// Returns the sample and whether it came from the cache.
+pub fn cached(
+    params: &Params,
+    key: &str,
+    use_cache: bool,
+    make: impl FnOnce() -> Result<Sample>,
+) -> Result<(Sample, bool)> {
+    let dir = if use_cache { cache_dir() } else { None };
+    let path = dir
+        .as_ref()
+        .map(|d| d.join(format!("sample-{:016x}.json", fnv1a(key.as_bytes()))));
+    if let Some(p) = &path {
+        if let Ok(bytes) = std::fs::read(p) {
+            if let Ok(stored) = serde_json::from_slice::<Stored>(&bytes) {
+                if stored.key == key {
+                    let mut s = stored.sample;
+                    s.world.restore(Laws::new(&params.material));
+                    return Ok((s, true));
+                }
+            }
+        }
+    }
+    let sample = make()?;
+    if let (Some(d), Some(p)) = (dir, path) {
+        // a cache that cannot be written is not an error: the run goes on without it
+        let _ = store(&d, &p, key, &sample);
+    }
+    Ok((sample, false))
+}
+
+fn store(dir: &PathBuf, path: &PathBuf, key: &str, sample: &Sample) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir.display().to_string(), e))?;
+    let stored = Stored {
+        key: key.to_string(),
+        sample: sample.clone(),
+    };
+    let bytes = serde_json::to_vec(&stored).map_err(|e| Error::Data {
+        path: path.display().to_string(),
+        what: e.to_string(),
+    })?;
+    let tmp = path.with_extension(format!("tmp{}", std::process::id()));
+    std::fs::write(&tmp, &bytes).map_err(|e| Error::io(tmp.display().to_string(), e))?;
+    std::fs::rename(&tmp, path).map_err(|e| Error::io(path.display().to_string(), e))?;
+    Ok(())
+}
