@@ -9,5 +9,12 @@ pub mod params;
 
 pub use error::{Error, Result};
 pub use params::Params;
+pub mod io;
 pub mod monitor;
 pub mod sample;
+pub mod scenes;
+pub mod simulation;
+
+pub use params::SceneKind;
+pub use simulation::{RunOptions, Simulation, Summary};
+pub mod bench;

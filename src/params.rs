@@ -243,8 +243,6 @@ pub struct Numerics {
     pub dt_safety: f64,
     /// Local non-viscous damping coefficient.
     pub damping: f64,
-    /// Density scaling during the loading stage of a scene (quasi-static scenes only).
-    pub density_scaling: bool,
     /// Density scaling during sample preparation (the stages end in static equilibrium).
     pub prep_density_scaling: bool,
     /// Verlet skin of the neighbour list, as a fraction of the smallest radius.
@@ -258,7 +256,6 @@ impl Default for Numerics {
         Numerics {
             dt_safety: 0.5,
             damping: 0.7,
-            density_scaling: false,
             prep_density_scaling: true,
             skin_fraction: 0.3,
             threads: 0,
@@ -277,15 +274,19 @@ pub struct BrazilianParams {
     pub stop_fraction: f64,
     /// ... or when the platens have closed by this fraction of the diameter.
     pub max_strain: f64,
+    /// Density scaling while loading (quasi-static; its effect is measured in
+    /// docs/calibration.md).
+    pub density_scaling: bool,
 }
 
 impl Default for BrazilianParams {
     fn default() -> Self {
         BrazilianParams {
             diameter: 1.0e-2,
-            platen_velocity: 0.02,
+            platen_velocity: 0.05,
             stop_fraction: 0.5,
-            max_strain: 0.05,
+            max_strain: 0.3,
+            density_scaling: true,
         }
     }
 }
@@ -304,6 +305,8 @@ pub struct BiaxialParams {
     pub max_strain: f64,
     /// Rows of the stress-strain curve.
     pub curve_points: usize,
+    /// Density scaling while loading (quasi-static).
+    pub density_scaling: bool,
 }
 
 impl Default for BiaxialParams {
@@ -315,6 +318,7 @@ impl Default for BiaxialParams {
             strain_rate: 2.0,
             max_strain: 0.04,
             curve_points: 200,
+            density_scaling: true,
         }
     }
 }
@@ -370,7 +374,13 @@ impl FlatJointParams {
         c.range("mu", self.mu, 0.0, 10.0, false)?;
         c.positive("tensile_strength", self.tensile_strength, 1e10)?;
         c.positive("cohesion", self.cohesion, 1e10)?;
-        c.range("friction_angle_deg", self.friction_angle_deg, 0.0, 89.0, false)?;
+        c.range(
+            "friction_angle_deg",
+            self.friction_angle_deg,
+            0.0,
+            89.0,
+            false,
+        )?;
         c.positive("radius_multiplier", self.radius_multiplier, 1.0)
     }
 }
@@ -384,7 +394,13 @@ impl ParallelBondParams {
         c.positive("krb", self.krb, 100.0)?;
         c.positive("tensile_strength", self.tensile_strength, 1e10)?;
         c.positive("cohesion", self.cohesion, 1e10)?;
-        c.range("friction_angle_deg", self.friction_angle_deg, 0.0, 89.0, false)?;
+        c.range(
+            "friction_angle_deg",
+            self.friction_angle_deg,
+            0.0,
+            89.0,
+            false,
+        )?;
         c.positive("radius_multiplier", self.radius_multiplier, 1.0)
     }
 }
@@ -406,23 +422,39 @@ impl Params {
         c.positive("kr", m.rolling.kr, 100.0)?;
         c.range("mu", m.rolling.mu, 0.0, 10.0, false)?;
         c.range("mu_r", m.rolling.mu_r, 0.0, 10.0, false)?;
-        let c = Check {
-            prefix: "material",
-        };
+        let c = Check { prefix: "material" };
         c.positive("wall_ec", m.wall_ec, 1e13)?;
         c.range("install_gap", m.install_gap, 0.0, 1e-3, false)?;
 
         let s = &self.sample;
         let c = Check { prefix: "sample" };
-        c.range("hydrate_saturation", s.hydrate_saturation, 0.0, SH_MAX, false)?;
+        c.range(
+            "hydrate_saturation",
+            s.hydrate_saturation,
+            0.0,
+            SH_MAX,
+            false,
+        )?;
         c.positive("hydrate_radius", s.hydrate_radius, 1e-2)?;
         c.positive("sediment_density", s.sediment_density, 1e5)?;
         c.positive("hydrate_density", s.hydrate_density, 1e5)?;
         c.positive("install_stress", s.install_stress, 1e8)?;
-        c.range("generation_fraction", s.generation_fraction, 0.5, 0.9, false)?;
+        c.range(
+            "generation_fraction",
+            s.generation_fraction,
+            0.5,
+            0.9,
+            false,
+        )?;
         c.positive("ufr_tolerance", s.ufr_tolerance, 0.5)?;
         c.positive("stress_tolerance", s.stress_tolerance, 0.5)?;
-        c.range("saturation_tolerance", s.saturation_tolerance, 1e-4, 0.05, false)?;
+        c.range(
+            "saturation_tolerance",
+            s.saturation_tolerance,
+            1e-4,
+            0.05,
+            false,
+        )?;
         if s.max_stage_steps < 1000 || s.max_stage_steps > 100_000_000 {
             return Err(Error::param(
                 "sample.max_stage_steps",
@@ -441,7 +473,10 @@ impl Params {
             return Err(Error::param(
                 "sample.sediment.r_median",
                 d.r_median,
-                format!("must lie strictly between r_min = {:e} and r_max = {:e}", d.r_min, d.r_max),
+                format!(
+                    "must lie strictly between r_min = {:e} and r_max = {:e}",
+                    d.r_min, d.r_max
+                ),
             ));
         }
         c.range("log_sigma", d.log_sigma, 0.01, 3.0, false)?;
@@ -463,7 +498,9 @@ impl Params {
         }
 
         let b = &self.brazilian;
-        let c = Check { prefix: "brazilian" };
+        let c = Check {
+            prefix: "brazilian",
+        };
         let rmax = d.r_max.max(s.hydrate_radius);
         c.range("diameter", b.diameter, 10.0 * rmax, 1.0, false)?;
         c.positive("platen_velocity", b.platen_velocity, 10.0)?;

@@ -1,1 +1,439 @@
-fn main(){}
+//! The hbsfrac command line: `run`, `calibrate`, `bench`. With no arguments it runs the main
+//! job (the default scene on its embedded defaults) and writes `out/`.
+
+use clap::{Args, Parser, Subcommand};
+use hbsfrac::params::{Params, SceneKind};
+use hbsfrac::{Error, RunOptions, Simulation, Summary};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "hbsfrac",
+    version,
+    about = "2D bonded-disk DEM of hydrate-bearing sediments"
+)]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Option<Cmd>,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Run one scene and write summary.json, cracks.csv and curve.csv.
+    Run(RunArgs),
+    /// Brazilian tensile strength against hydrate saturation over several seeds.
+    Calibrate(CalArgs),
+    /// Benchmarks (numbers for docs/, not tests).
+    Bench(BenchArgs),
+}
+
+#[derive(Args, Clone, Default)]
+struct ParamArgs {
+    /// Scene: brazilian or biaxial.
+    #[arg(long)]
+    scene: Option<String>,
+    /// Hydrate saturation Sh.
+    #[arg(long)]
+    sh: Option<f64>,
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Worker threads (0 = all cores). Results do not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Time-step safety factor.
+    #[arg(long)]
+    dt_safety: Option<f64>,
+    /// Density scaling in the loading stage of the scene (true/false).
+    #[arg(long)]
+    density_scaling: Option<bool>,
+    /// Brazilian disk diameter (m).
+    #[arg(long)]
+    diameter: Option<f64>,
+    /// Brazilian platen velocity (m/s).
+    #[arg(long)]
+    platen_velocity: Option<f64>,
+    /// Biaxial sample width and height (m).
+    #[arg(long)]
+    width: Option<f64>,
+    #[arg(long)]
+    height: Option<f64>,
+    /// Biaxial confining stress (Pa).
+    #[arg(long)]
+    confining: Option<f64>,
+    /// Biaxial axial strain rate (1/s).
+    #[arg(long)]
+    strain_rate: Option<f64>,
+    /// Biaxial end strain.
+    #[arg(long)]
+    max_strain: Option<f64>,
+    /// A JSON file of parameters (any subset of the full set; unknown keys are refused).
+    #[arg(long)]
+    params: Option<PathBuf>,
+    /// Set any parameter by its path, e.g. --set material.flat_joint.tensile_strength=3e6
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    sets: Vec<String>,
+    /// Do not read or write the sample cache.
+    #[arg(long)]
+    no_cache: bool,
+}
+
+#[derive(Args)]
+struct RunArgs {
+    #[command(flatten)]
+    p: ParamArgs,
+    /// Output directory.
+    #[arg(long, default_value = "out")]
+    out: PathBuf,
+    /// No progress bar and no table.
+    #[arg(long)]
+    quiet: bool,
+    /// Print the resolved parameters as JSON and exit.
+    #[arg(long)]
+    print_params: bool,
+}
+
+#[derive(Args)]
+struct CalArgs {
+    #[command(flatten)]
+    p: ParamArgs,
+    /// Saturations to test.
+    #[arg(long, value_delimiter = ',', default_value = "0,0.2,0.4,0.6")]
+    sh_list: Vec<f64>,
+    /// Seeds per saturation (1..=N).
+    #[arg(long, default_value_t = 3)]
+    seeds: u64,
+    #[arg(long, default_value = "out/calibration")]
+    out: PathBuf,
+}
+
+#[derive(Args)]
+struct BenchArgs {
+    /// Which benchmark: dem (dry bonded sample throughput).
+    which: String,
+    #[command(flatten)]
+    p: ParamArgs,
+    /// Cycles to time.
+    #[arg(long, default_value_t = 2000)]
+    steps: u64,
+    /// Side of the square sample (m).
+    #[arg(long, default_value_t = 0.01)]
+    size: f64,
+}
+
+fn set_path(v: &mut serde_json::Value, path: &str, value: serde_json::Value) -> Result<(), Error> {
+    let mut cur = v;
+    let parts: Vec<&str> = path.split('.').collect();
+    for (k, part) in parts.iter().enumerate() {
+        let obj = cur.as_object_mut().ok_or_else(|| {
+            Error::param(
+                path,
+                "",
+                format!("`{}` is not a group of parameters", parts[..k].join(".")),
+            )
+        })?;
+        if !obj.contains_key(*part) {
+            let known: Vec<&String> = obj.keys().collect();
+            return Err(Error::param(
+                path,
+                "",
+                format!("unknown key `{part}`; known here: {known:?}"),
+            ));
+        }
+        if k + 1 == parts.len() {
+            obj.insert(part.to_string(), value);
+            return Ok(());
+        }
+        cur = obj.get_mut(*part).unwrap();
+    }
+    Ok(())
+}
+
+fn resolve(a: &ParamArgs) -> Result<Params, Error> {
+    let mut p = match &a.params {
+        Some(f) => {
+            let text =
+                std::fs::read_to_string(f).map_err(|e| Error::io(f.display().to_string(), e))?;
+            serde_json::from_str::<Params>(&text).map_err(|e| Error::Data {
+                path: f.display().to_string(),
+                what: e.to_string(),
+            })?
+        }
+        None => Params::default(),
+    };
+    if let Some(s) = &a.scene {
+        p.scene = s.parse::<SceneKind>()?;
+    }
+    if let Some(v) = a.sh {
+        p.sample.hydrate_saturation = v;
+    }
+    if let Some(v) = a.seed {
+        p.seed = v;
+    }
+    if let Some(v) = a.threads {
+        p.numerics.threads = v;
+    }
+    if let Some(v) = a.dt_safety {
+        p.numerics.dt_safety = v;
+    }
+    if let Some(v) = a.density_scaling {
+        p.brazilian.density_scaling = v;
+        p.biaxial.density_scaling = v;
+    }
+    if let Some(v) = a.diameter {
+        p.brazilian.diameter = v;
+    }
+    if let Some(v) = a.platen_velocity {
+        p.brazilian.platen_velocity = v;
+    }
+    if let Some(v) = a.width {
+        p.biaxial.width = v;
+    }
+    if let Some(v) = a.height {
+        p.biaxial.height = v;
+    }
+    if let Some(v) = a.confining {
+        p.biaxial.confining_stress = v;
+    }
+    if let Some(v) = a.strain_rate {
+        p.biaxial.strain_rate = v;
+    }
+    if let Some(v) = a.max_strain {
+        p.biaxial.max_strain = v;
+    }
+    if !a.sets.is_empty() {
+        let mut v = serde_json::to_value(&p).expect("params serialise");
+        for s in &a.sets {
+            let (path, val) = s.split_once('=').ok_or_else(|| {
+                Error::param(
+                    "--set",
+                    s,
+                    "must be PATH=VALUE, e.g. sample.install_stress=2e5",
+                )
+            })?;
+            let val = serde_json::from_str(val).unwrap_or(serde_json::Value::String(val.into()));
+            set_path(&mut v, path, val)?;
+        }
+        p = serde_json::from_value(v)
+            .map_err(|e| Error::param("--set", a.sets.join(" "), e.to_string()))?;
+    }
+    p.validate()?;
+    Ok(p)
+}
+
+fn opts(a: &ParamArgs) -> RunOptions {
+    RunOptions {
+        use_cache: !a.no_cache,
+    }
+}
+
+fn run_one(p: Params, o: &RunOptions, quiet: bool) -> Result<(Simulation, Summary), Error> {
+    let bar = if quiet {
+        ProgressBar::hidden()
+    } else {
+        let b = ProgressBar::new(1000);
+        b.set_style(
+            ProgressStyle::with_template(
+                "{spinner} {msg} [{bar:40}] {percent}% {elapsed} (eta {eta})",
+            )
+            .unwrap()
+            .progress_chars("=> "),
+        );
+        b.set_message(format!("{}: preparing sample", p.scene.name()));
+        b.enable_steady_tick(std::time::Duration::from_millis(200));
+        b
+    };
+    let mut sim = Simulation::with_options(p, o)?;
+    bar.set_message(format!("{}: loading", sim.params.scene.name()));
+    let summary = sim.run(|f| bar.set_position((f * 1000.0) as u64))?;
+    bar.finish_and_clear();
+    Ok((sim, summary))
+}
+
+fn print_table(s: &Summary) {
+    println!("scene                 {}", s.scene);
+    println!("seed                  {}", s.seed);
+    println!(
+        "particles             {} ({} sediment, {} hydrate)",
+        s.particles, s.sample.sediment_particles, s.sample.hydrate_particles
+    );
+    println!(
+        "hydrate saturation    {:.4} (requested {})",
+        s.sample.hydrate_saturation, s.params.sample.hydrate_saturation
+    );
+    println!(
+        "porosity              {:.4} (mixture {:.4})",
+        s.sample.porosity, s.sample.mixture_porosity
+    );
+    println!(
+        "bonds                 {} flat joints, {} parallel bonds",
+        s.sample.flat_joints, s.sample.parallel_bonds
+    );
+    if let Some(t) = s.tensile_strength_pa {
+        println!("tensile strength      {:.4} MPa", t / 1e6);
+    }
+    if let Some(q) = s.peak_deviatoric_stress_pa {
+        println!(
+            "peak deviatoric       {:.4} MPa at axial strain {:.4}",
+            q / 1e6,
+            s.axial_strain_at_peak.unwrap_or(0.0)
+        );
+    }
+    let c = &s.cracks;
+    println!(
+        "cracks                {} ({} tensile, {} shear; s_s {}, s_h {}, h_h {})",
+        c.total, c.tensile, c.shear, c.ss, c.sh, c.hh
+    );
+    println!("preparation damage    {} bonds", s.prep_cracks.total);
+    println!("steps                 {} (dt {:.3e} s)", s.steps, s.dt_s);
+    println!("wall time             {:.1} s", s.wall_time_s);
+}
+
+fn cmd_run(a: RunArgs) -> Result<(), Error> {
+    let p = resolve(&a.p)?;
+    if a.print_params {
+        println!("{}", serde_json::to_string_pretty(&p).unwrap());
+        return Ok(());
+    }
+    let (sim, s) = run_one(p, &opts(&a.p), a.quiet)?;
+    hbsfrac::io::write_outputs(&a.out, &sim, &s)?;
+    if !a.quiet {
+        print_table(&s);
+        println!(
+            "wrote {}/summary.json, cracks.csv, curve.csv",
+            a.out.display()
+        );
+    }
+    Ok(())
+}
+
+fn cmd_calibrate(a: CalArgs) -> Result<(), Error> {
+    let mut base = resolve(&a.p)?;
+    base.scene = SceneKind::Brazilian;
+    std::fs::create_dir_all(&a.out).map_err(|e| Error::io(a.out.display().to_string(), e))?;
+    let mut rows = Vec::new();
+    let mut csv = String::from("hydrate_saturation,seed,measured_sh,porosity,particles,tensile_strength_pa,cracks,cracks_tensile,cracks_shear,prep_cracks,wall_time_s\n");
+    for &sh in &a.sh_list {
+        for seed in 1..=a.seeds {
+            let mut p = base.clone();
+            p.sample.hydrate_saturation = sh;
+            p.seed = seed;
+            p.validate()?;
+            eprintln!("Sh = {sh}, seed {seed} ...");
+            let (sim, s) = run_one(p, &opts(&a.p), true)?;
+            let dir = a.out.join(format!("sh{sh}_seed{seed}"));
+            hbsfrac::io::write_outputs(&dir, &sim, &s)?;
+            let st = s.tensile_strength_pa.unwrap_or(f64::NAN);
+            eprintln!(
+                "  sigma_t = {:.4} MPa ({} cracks, {:.0} s)",
+                st / 1e6,
+                s.cracks.total,
+                s.wall_time_s
+            );
+            csv.push_str(&format!(
+                "{sh},{seed},{:.5},{:.5},{},{:e},{},{},{},{},{:.2}\n",
+                s.sample.hydrate_saturation,
+                s.sample.porosity,
+                s.particles,
+                st,
+                s.cracks.total,
+                s.cracks.tensile,
+                s.cracks.shear,
+                s.prep_cracks.total,
+                s.wall_time_s
+            ));
+            rows.push((sh, st));
+        }
+    }
+    std::fs::write(a.out.join("calibration.csv"), &csv)
+        .map_err(|e| Error::io("calibration.csv", e))?;
+    // table of means and spreads, and the exponential fit sigma_t = a*exp(b*Sh)
+    let paper = [(0.0, 0.59e6), (0.2, 0.80e6), (0.4, 1.17e6), (0.6, 1.71e6)];
+    let mut md = String::from("| Sh | mean sigma_t (MPa) | std (MPa) | seeds | paper (MPa) | error |\n|---|---|---|---|---|---|\n");
+    let mut fit_pts = Vec::new();
+    for &sh in &a.sh_list {
+        let v: Vec<f64> = rows.iter().filter(|r| r.0 == sh).map(|r| r.1).collect();
+        let n = v.len() as f64;
+        let mean = v.iter().sum::<f64>() / n;
+        let sd = if v.len() > 1 {
+            (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+        } else {
+            0.0
+        };
+        let pv = paper.iter().find(|p| (p.0 - sh).abs() < 1e-9).map(|p| p.1);
+        md.push_str(&format!(
+            "| {sh} | {:.3} | {:.3} | {} | {} | {} |\n",
+            mean / 1e6,
+            sd / 1e6,
+            v.len(),
+            pv.map(|x| format!("{:.2}", x / 1e6)).unwrap_or("-".into()),
+            pv.map(|x| format!("{:+.1}%", 100.0 * (mean - x) / x))
+                .unwrap_or("-".into())
+        ));
+        fit_pts.push((sh, mean));
+    }
+    let (fa, fb) = exp_fit(&fit_pts);
+    md.push_str(&format!(
+        "\nFit: sigma_t = {:.3} MPa * exp({:.3} * Sh) (paper's points fit: {})\n",
+        fa / 1e6,
+        fb,
+        {
+            let (pa, pb) = exp_fit(&paper);
+            format!("{:.3} MPa * exp({:.3} * Sh)", pa / 1e6, pb)
+        }
+    ));
+    std::fs::write(a.out.join("calibration.md"), &md)
+        .map_err(|e| Error::io("calibration.md", e))?;
+    println!("{md}");
+    Ok(())
+}
+
+/// Least-squares fit of ln(y) = ln(a) + b*x.
+fn exp_fit(pts: &[(f64, f64)]) -> (f64, f64) {
+    let n = pts.len() as f64;
+    let sx: f64 = pts.iter().map(|p| p.0).sum();
+    let sy: f64 = pts.iter().map(|p| p.1.ln()).sum();
+    let sxx: f64 = pts.iter().map(|p| p.0 * p.0).sum();
+    let sxy: f64 = pts.iter().map(|p| p.0 * p.1.ln()).sum();
+    let b = (n * sxy - sx * sy) / (n * sxx - sx * sx);
+    let a = ((sy - b * sx) / n).exp();
+    (a, b)
+}
+
+fn cmd_bench(a: BenchArgs) -> Result<(), Error> {
+    match a.which.as_str() {
+        "dem" => {
+            let mut p = resolve(&a.p)?;
+            if a.p.sh.is_none() {
+                p.sample.hydrate_saturation = 0.55;
+            }
+            let s = hbsfrac::bench::dem_throughput(&p, a.size, a.steps, !a.p.no_cache)?;
+            println!("{}", serde_json::to_string(&s).unwrap());
+            Ok(())
+        }
+        other => Err(Error::param("bench", other, "one of: dem")),
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let r = match cli.cmd {
+        None => cmd_run(RunArgs {
+            p: ParamArgs::default(),
+            out: PathBuf::from("out"),
+            quiet: false,
+            print_params: false,
+        }),
+        Some(Cmd::Run(a)) => cmd_run(a),
+        Some(Cmd::Calibrate(a)) => cmd_calibrate(a),
+        Some(Cmd::Bench(a)) => cmd_bench(a),
+    };
+    match r {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}

@@ -141,7 +141,8 @@ impl World {
     /// Remove particles (and their contacts).
     pub fn remove_particles(&mut self, keep: &[bool]) {
         let map = self.p.retain(keep);
-        self.contacts.retain(|c| keep[c.i as usize] && keep[c.j as usize]);
+        self.contacts
+            .retain(|c| keep[c.i as usize] && keep[c.j as usize]);
         for c in &mut self.contacts {
             c.i = map[c.i as usize];
             c.j = map[c.j as usize];
@@ -263,8 +264,16 @@ impl World {
     pub fn update_time_step(&mut self) {
         let k = self.particle_stiffness();
         let crit = |m: f64, i: f64, (kt, kr): (f64, f64)| -> f64 {
-            let a = if kt > 0.0 { (m / kt).sqrt() } else { f64::INFINITY };
-            let b = if kr > 0.0 { (i / kr).sqrt() } else { f64::INFINITY };
+            let a = if kt > 0.0 {
+                (m / kt).sqrt()
+            } else {
+                f64::INFINITY
+            };
+            let b = if kr > 0.0 {
+                (i / kr).sqrt()
+            } else {
+                f64::INFINITY
+            };
             a.min(b)
         };
         let n = self.p.len();
@@ -645,10 +654,11 @@ impl World {
             let x = self.p.pos[i];
             let v = self.p.vel[i];
             if !(x.x.is_finite() && x.y.is_finite() && v.x.is_finite() && v.y.is_finite()) {
-                return Err(format!("particle {i} has a non-finite position or velocity"));
+                return Err(format!(
+                    "particle {i} has a non-finite position or velocity"
+                ));
             }
-            if x.x < lo.x - span || x.x > hi.x + span || x.y < lo.y - span || x.y > hi.y + span
-            {
+            if x.x < lo.x - span || x.x > hi.x + span || x.y < lo.y - span || x.y > hi.y + span {
                 return Err(format!(
                     "particle {i} left the sample region (at {:.3e}, {:.3e})",
                     x.x, x.y

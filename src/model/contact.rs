@@ -349,13 +349,9 @@ impl Contact {
                 self.fbn = self.kbn * (dist - self.d0);
                 self.fbs -= self.kbs * dus;
                 self.mb -= self.kbm * dtheta;
-                if let Some(mode) = parallel_bond::check(
-                    self.fbn,
-                    self.fbs,
-                    self.mb,
-                    &self.sec,
-                    &laws.pb.strength,
-                ) {
+                if let Some(mode) =
+                    parallel_bond::check(self.fbn, self.fbs, self.mb, &self.sec, &laws.pb.strength)
+                {
                     let before = self.strain_energy();
                     self.break_bond(mode, overlap, s.ri, s.rj, laws);
                     self.released = before - self.strain_energy();
@@ -485,6 +481,9 @@ mod tests {
         }
         // angular momentum balance about the origin: sum of moments + r x F = 0
         let tot = c.mom_i + c.mom_j + s.xj.cross(c.force_j) + s.xi.cross(-c.force_j);
-        assert!(tot.abs() < 1e-12 * (c.force_j.norm() * r).max(1e-30), "{tot}");
+        assert!(
+            tot.abs() < 1e-12 * (c.force_j.norm() * r).max(1e-30),
+            "{tot}"
+        );
     }
 }

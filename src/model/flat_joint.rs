@@ -38,7 +38,10 @@ mod tests {
         let st = Strength::new(2.1e6, 2.1e6, 10.0);
         let fc = st.sigma_c * sec.area;
         assert_eq!(check(-fc * 0.999_999, 0.0, &sec, &st), None);
-        assert_eq!(check(-fc * 1.000_001, 0.0, &sec, &st), Some(CrackMode::Tensile));
+        assert_eq!(
+            check(-fc * 1.000_001, 0.0, &sec, &st),
+            Some(CrackMode::Tensile)
+        );
         // compression raises the shear strength
         let comp = 1e6 * sec.area;
         let tau_c = st.cohesion + 1e6 * st.tan_phi;

@@ -30,7 +30,11 @@ pub fn stiffness(ecb: f64, krb: f64, r1: f64, r2: f64, sec: &Section) -> BondSti
 #[inline]
 pub fn stresses(fbn: f64, fbs: f64, mb: f64, sec: &Section) -> (f64, f64, f64) {
     let avg = fbn / sec.area;
-    (avg + mb.abs() * sec.rb / sec.inertia, avg, fbs.abs() / sec.area)
+    (
+        avg + mb.abs() * sec.rb / sec.inertia,
+        avg,
+        fbs.abs() / sec.area,
+    )
 }
 
 #[inline]
@@ -62,7 +66,10 @@ mod tests {
         // bending adds |M|*Rb/Ib to the tensile stress
         let m_c = st.sigma_c * sec.inertia / sec.rb;
         assert_eq!(check(0.0, 0.0, m_c * 0.999, &sec, &st), None);
-        assert_eq!(check(0.0, 0.0, -m_c * 1.001, &sec, &st), Some(CrackMode::Tensile));
+        assert_eq!(
+            check(0.0, 0.0, -m_c * 1.001, &sec, &st),
+            Some(CrackMode::Tensile)
+        );
         // compression offsets bending
         assert_eq!(
             check(-0.5 * st.sigma_c * sec.area, 0.0, m_c * 1.4, &sec, &st),

@@ -22,7 +22,7 @@ use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
 /// Version of the preparation algorithm: part of every cache key.
-pub const SAMPLE_FORMAT: &str = "hbsfrac-sample-2";
+pub const SAMPLE_FORMAT: &str = "hbsfrac-sample-3";
 
 /// Radii are generated at this fraction of their final value and grown.
 const START_SCALE: f64 = 0.6;
@@ -157,7 +157,10 @@ fn place(radii: &[(f64, Kind)], w: f64, h: f64, rng: &mut Rng) -> Result<Vec<Vec
         if !placed {
             return Err(Error::Data {
                 path: "sample generation".into(),
-                what: format!("could not place disk {k} of {} without overlap", radii.len()),
+                what: format!(
+                    "could not place disk {k} of {} without overlap",
+                    radii.len()
+                ),
             });
         }
     }
@@ -405,6 +408,18 @@ pub fn prepare_bonded(params: &Params, width: f64, height: f64) -> Result<Sample
             if (sh - target).abs() <= tol {
                 w.laws.friction_scale = 1.0;
                 w.install_bonds(params.material.install_gap);
+                // the linear part of a parallel bond is stiffer than the unbonded contact it
+                // replaces (Ec 4.2e8 against 3.8e7): let the bonded sample find its
+                // equilibrium at the installation stress again
+                total_steps += cycle_to_equilibrium(
+                    &mut w,
+                    "bonded sample at the installation stress",
+                    sp.stress_tolerance,
+                    sp.ufr_tolerance,
+                    sp.max_stage_steps,
+                    &mut mon,
+                )?;
+                let sh = saturation(&w);
                 let (a_s, a_h) = solid_areas(&w.p);
                 let a_box = box_area(&w);
                 let (fj, pb) = w.bond_counts();
@@ -455,12 +470,11 @@ pub fn prepare_bonded(params: &Params, width: f64, height: f64) -> Result<Sample
 
 /// Stage 3: remove the particles whose centre lies inside the hole.
 pub fn remove_hole(w: &mut World, centre: Vec2, radius: f64) -> usize {
-    let keep: Vec<bool> = w
-        .p
-        .pos
-        .iter()
-        .map(|x| (*x - centre).norm() >= radius)
-        .collect();
+    let keep: Vec<bool> =
+        w.p.pos
+            .iter()
+            .map(|x| (*x - centre).norm() >= radius)
+            .collect();
     let removed = keep.iter().filter(|k| !**k).count();
     w.remove_particles(&keep);
     removed

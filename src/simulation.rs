@@ -1,0 +1,254 @@
+//! The public API both faces (CLI and, later, the FMI unit) drive: `Simulation` built from
+//! `Params`, advanced in cycles, summarised in a `Summary`.
+
+use crate::engine::World;
+use crate::error::{Error, Result};
+use crate::math::Vec2;
+use crate::monitor::{CrackCounts, CrackMonitor};
+use crate::params::{Params, SceneKind};
+use crate::sample::{self, cache, Sample};
+use crate::scenes::{Biaxial, Brazilian, SceneState};
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// Options that change how a run is done but never its numbers.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// Read and write the on-disk sample cache.
+    pub use_cache: bool,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        RunOptions { use_cache: true }
+    }
+}
+
+/// What was measured on the prepared sample.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct SampleInfo {
+    pub hydrate_saturation: f64,
+    pub porosity: f64,
+    pub mixture_porosity: f64,
+    pub hydrate_share: f64,
+    pub composition_iterations: u32,
+    pub sediment_particles: usize,
+    pub hydrate_particles: usize,
+    pub flat_joints: usize,
+    pub parallel_bonds: usize,
+    pub prep_steps: u64,
+    pub from_cache: bool,
+}
+
+/// Provenance of a result.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Provenance {
+    pub version: String,
+    pub commit: String,
+    pub threads: usize,
+}
+
+/// The result of a run (written as `summary.json`).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Summary {
+    pub scene: String,
+    pub seed: u64,
+    pub params: Params,
+    pub provenance: Provenance,
+    pub sample: SampleInfo,
+    pub particles: usize,
+    pub steps: u64,
+    pub simulated_time_s: f64,
+    pub dt_s: f64,
+    pub wall_time_s: f64,
+    pub finished: bool,
+    /// Cracks of the loading stage.
+    pub cracks: CrackCounts,
+    /// Bonds broken while the sample was brought to its stresses.
+    pub prep_cracks: CrackCounts,
+    pub crack_energy_j_per_m: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tensile_strength_pa: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub peak_force_n_per_m: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub peak_deviatoric_stress_pa: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub axial_strain_at_peak: Option<f64>,
+    pub state_hash: String,
+}
+
+pub struct Simulation {
+    pub params: Params,
+    pub world: World,
+    pub scene: SceneState,
+    pub sample: SampleInfo,
+    pub monitor: CrackMonitor,
+    pub prep_monitor: CrackMonitor,
+    pool: rayon::ThreadPool,
+    threads: usize,
+    wall_time: f64,
+    steps_at_start: u64,
+    region: (Vec2, Vec2),
+}
+
+fn build_pool(threads: usize) -> Result<rayon::ThreadPool> {
+    let mut b = rayon::ThreadPoolBuilder::new();
+    if threads > 0 {
+        b = b.num_threads(threads);
+    }
+    b.build()
+        .map_err(|e| Error::param("numerics.threads", threads, e.to_string()))
+}
+
+impl Simulation {
+    /// Validate the parameters, prepare (or load) the sample and set up the scene.
+    pub fn new(params: Params) -> Result<Self> {
+        Self::with_options(params, &RunOptions::default())
+    }
+
+    pub fn with_options(params: Params, opts: &RunOptions) -> Result<Self> {
+        params.validate()?;
+        let pool = build_pool(params.numerics.threads)?;
+        let threads = pool.current_num_threads();
+        let t0 = Instant::now();
+        let (mut world, scene, info, prep) = pool.install(|| -> Result<_> {
+            let (w, h) = match params.scene {
+                SceneKind::Brazilian => (params.brazilian.diameter, params.brazilian.diameter),
+                SceneKind::Biaxial => (params.biaxial.width, params.biaxial.height),
+            };
+            let key = cache::key(&params, "bonded", w, h, "");
+            let (s, from_cache) = cache::cached(&params, &key, opts.use_cache, || {
+                sample::prepare_bonded(&params, w, h)
+            })?;
+            let info = info_of(&s, from_cache);
+            let Sample {
+                mut world,
+                prep_cracks: mut prep,
+                ..
+            } = s;
+            let scene = match params.scene {
+                SceneKind::Brazilian => {
+                    SceneState::Brazilian(Brazilian::setup(&mut world, &params, &mut prep)?)
+                }
+                SceneKind::Biaxial => {
+                    SceneState::Biaxial(Biaxial::setup(&mut world, &params, &mut prep)?)
+                }
+            };
+            Ok((world, scene, info, prep))
+        })?;
+        world.failures.clear();
+        let (x0, x1) = world.extent(false);
+        let (y0, y1) = world.extent(true);
+        let steps_at_start = world.steps;
+        Ok(Simulation {
+            params,
+            world,
+            scene,
+            sample: info,
+            monitor: CrackMonitor::default(),
+            prep_monitor: prep,
+            pool,
+            threads,
+            wall_time: t0.elapsed().as_secs_f64(),
+            steps_at_start,
+            region: (Vec2::new(x0, y0), Vec2::new(x1, y1)),
+        })
+    }
+
+    /// Advance by up to `n` cycles. Returns true when the scene has finished.
+    pub fn advance(&mut self, n: u64) -> Result<bool> {
+        let t0 = Instant::now();
+        let Simulation {
+            pool,
+            world,
+            scene,
+            monitor,
+            ..
+        } = self;
+        let done = pool.install(|| scene.advance(world, monitor, n));
+        self.wall_time += t0.elapsed().as_secs_f64();
+        self.world
+            .check_health(self.region.0, self.region.1)
+            .map_err(|what| Error::Unstable {
+                time: self.world.time,
+                step: self.world.steps,
+                what,
+            })?;
+        Ok(done)
+    }
+
+    /// Run to the scene's end rule, calling `progress` with the fraction done.
+    pub fn run(&mut self, mut progress: impl FnMut(f64)) -> Result<Summary> {
+        while !self.advance(500)? {
+            progress(self.scene.progress());
+        }
+        progress(1.0);
+        Ok(self.summary())
+    }
+
+    pub fn state_hash(&self) -> u64 {
+        self.world.state_hash()
+    }
+
+    pub fn threads(&self) -> usize {
+        self.threads
+    }
+
+    pub fn summary(&self) -> Summary {
+        let mut s = Summary {
+            scene: self.params.scene.name().to_string(),
+            seed: self.params.seed,
+            params: self.params.clone(),
+            provenance: Provenance {
+                version: env!("CARGO_PKG_VERSION").to_string(),
+                commit: option_env!("HBSFRAC_GIT_COMMIT")
+                    .unwrap_or("unknown")
+                    .to_string(),
+                threads: self.threads,
+            },
+            sample: self.sample.clone(),
+            particles: self.world.p.len(),
+            steps: self.world.steps - self.steps_at_start,
+            simulated_time_s: self.world.time,
+            dt_s: self.world.dt,
+            wall_time_s: self.wall_time,
+            finished: self.scene.finished(),
+            cracks: self.monitor.counts.clone(),
+            prep_cracks: self.prep_monitor.counts.clone(),
+            crack_energy_j_per_m: self.monitor.energy,
+            tensile_strength_pa: None,
+            peak_force_n_per_m: None,
+            peak_deviatoric_stress_pa: None,
+            axial_strain_at_peak: None,
+            state_hash: format!("{:016x}", self.state_hash()),
+        };
+        match &self.scene {
+            SceneState::Brazilian(b) => {
+                s.tensile_strength_pa = Some(b.tensile_strength());
+                s.peak_force_n_per_m = Some(b.peak_force);
+            }
+            SceneState::Biaxial(b) => {
+                s.peak_deviatoric_stress_pa = Some(b.peak_q);
+                s.axial_strain_at_peak = Some(b.peak_strain);
+            }
+        }
+        s
+    }
+}
+
+fn info_of(s: &Sample, from_cache: bool) -> SampleInfo {
+    SampleInfo {
+        hydrate_saturation: s.hydrate_saturation,
+        porosity: s.porosity,
+        mixture_porosity: s.mixture_porosity,
+        hydrate_share: s.hydrate_share,
+        composition_iterations: s.iterations,
+        sediment_particles: s.sediment_particles,
+        hydrate_particles: s.hydrate_particles,
+        flat_joints: s.flat_joints,
+        parallel_bonds: s.parallel_bonds,
+        prep_steps: s.prep_steps,
+        from_cache,
+    }
+}
