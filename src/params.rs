@@ -315,8 +315,8 @@ impl Default for BiaxialParams {
             width: 5.0e-3,
             height: 1.0e-2,
             confining_stress: 1.0e6,
-            strain_rate: 2.0,
-            max_strain: 0.04,
+            strain_rate: 5.0,
+            max_strain: 0.1,
             curve_points: 200,
             density_scaling: true,
         }

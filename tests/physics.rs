@@ -1,4 +1,5 @@
 //! Physics checks against closed-form results and conservation laws.
+#![allow(clippy::needless_range_loop)]
 
 use hbsfrac::engine::World;
 use hbsfrac::math::{Rng, Vec2};

@@ -80,6 +80,7 @@ struct ParamArgs {
 }
 
 #[derive(Args)]
+#[command(allow_negative_numbers = true)]
 struct RunArgs {
     #[command(flatten)]
     p: ParamArgs,
@@ -95,6 +96,7 @@ struct RunArgs {
 }
 
 #[derive(Args)]
+#[command(allow_negative_numbers = true)]
 struct CalArgs {
     #[command(flatten)]
     p: ParamArgs,
@@ -109,6 +111,7 @@ struct CalArgs {
 }
 
 #[derive(Args)]
+#[command(allow_negative_numbers = true)]
 struct BenchArgs {
     /// Which benchmark: dem (dry bonded sample throughput).
     which: String,

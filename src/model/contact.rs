@@ -301,7 +301,7 @@ impl Contact {
         self.failed = None;
         let dvec = s.xj - s.xi;
         let dist = dvec.norm();
-        if !(dist > 0.0) {
+        if dist.is_nan() || dist <= 0.0 {
             self.clear_output();
             return;
         }

@@ -1,0 +1,156 @@
+//! The command line as a user meets it: outputs, the sample cache, and refused input.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_hbsfrac"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("hbsfrac-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn summary(dir: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn brazilian_run_writes_summary_and_reuses_the_cached_sample() {
+    let cache = tmp("cache");
+    let out1 = tmp("b1");
+    let out2 = tmp("b2");
+    for out in [&out1, &out2] {
+        let st = bin()
+            .args(["run", "--scene", "brazilian", "--sh", "0.4", "--seed", "1"])
+            .args(["--diameter", "3e-3", "--quiet", "--out"])
+            .arg(out)
+            .env("HBSFRAC_CACHE_DIR", &cache)
+            .status()
+            .unwrap();
+        assert!(st.success());
+    }
+    let a = summary(&out1);
+    let b = summary(&out2);
+    for key in [
+        "scene",
+        "params",
+        "seed",
+        "tensile_strength_pa",
+        "cracks",
+        "particles",
+        "steps",
+        "wall_time_s",
+        "provenance",
+    ] {
+        assert!(a.get(key).is_some(), "summary lacks {key}");
+    }
+    for key in ["total", "tensile", "shear", "ss", "sh", "hh"] {
+        assert!(a["cracks"].get(key).is_some(), "cracks lack {key}");
+    }
+    assert_eq!(a["scene"], "brazilian");
+    assert_eq!(a["seed"], 1);
+    assert!(a["tensile_strength_pa"].as_f64().unwrap() > 0.0);
+    assert!(a["cracks"]["total"].as_u64().unwrap() > 0);
+    assert_eq!(a["sample"]["from_cache"], false);
+    assert_eq!(b["sample"]["from_cache"], true);
+    // the cached sample gives the same numbers
+    assert_eq!(a["tensile_strength_pa"], b["tensile_strength_pa"]);
+    assert_eq!(a["state_hash"], b["state_hash"]);
+    let curve = std::fs::read_to_string(out1.join("curve.csv")).unwrap();
+    assert!(curve.lines().count() > 10);
+    let cracks = std::fs::read_to_string(out1.join("cracks.csv")).unwrap();
+    assert_eq!(
+        cracks.lines().count() as u64 - 1,
+        a["cracks"]["total"].as_u64().unwrap()
+    );
+}
+
+#[test]
+fn biaxial_run_writes_curve_and_peak() {
+    let out = tmp("x");
+    let st = bin()
+        .args([
+            "run", "--scene", "biaxial", "--sh", "0.2", "--width", "2e-3",
+        ])
+        .args([
+            "--height",
+            "4e-3",
+            "--max-strain",
+            "0.03",
+            "--quiet",
+            "--no-cache",
+            "--out",
+        ])
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let s = summary(&out);
+    assert!(s["peak_deviatoric_stress_pa"].as_f64().unwrap() > 0.0);
+    let curve = std::fs::read_to_string(out.join("curve.csv")).unwrap();
+    assert!(curve.starts_with("time_s,axial_strain"));
+    assert!(curve.lines().count() > 100);
+}
+
+fn refused(args: &[&str], needles: &[&str]) {
+    let o = bin()
+        .args(args)
+        .env("HBSFRAC_CACHE_DIR", "off")
+        .output()
+        .unwrap();
+    assert!(!o.status.success(), "{args:?} was accepted");
+    let err = String::from_utf8_lossy(&o.stderr);
+    for n in needles {
+        assert!(err.contains(n), "{args:?}: message `{err}` lacks `{n}`");
+    }
+}
+
+#[test]
+fn bad_input_is_refused_with_field_and_range() {
+    refused(
+        &["run", "--sh", "0.9"],
+        &["sample.hydrate_saturation", "0e0, 7.5e-1"],
+    );
+    refused(&["run", "--sh", "-0.1"], &["sample.hydrate_saturation"]);
+    refused(
+        &["run", "--dt-safety", "1.5"],
+        &["numerics.dt_safety", "1e0"],
+    );
+    refused(&["run", "--scene", "hf2"], &["scene", "brazilian, biaxial"]);
+    refused(
+        &["run", "--set", "material.flat_joint.tensil_strength=3e6"],
+        &["tensil_strength", "unknown key"],
+    );
+    refused(
+        &["run", "--set", "material.flat_joint.tensile_strength=-1"],
+        &["material.flat_joint.tensile_strength"],
+    );
+    refused(
+        &["run", "--confining", "NaN"],
+        &["biaxial.confining_stress"],
+    );
+    refused(&["run", "--diameter", "1e-4"], &["brazilian.diameter"]);
+}
+
+#[test]
+fn print_params_shows_the_resolved_set() {
+    let o = bin()
+        .args([
+            "run",
+            "--sh",
+            "0.35",
+            "--set",
+            "sample.install_stress=2e5",
+            "--print-params",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["sample"]["hydrate_saturation"], 0.35);
+    assert_eq!(v["sample"]["install_stress"], 2e5);
+    assert_eq!(v["material"]["flat_joint"]["tensile_strength"], 2.1e6);
+}

@@ -1,0 +1,137 @@
+//! Sample preparation and reproducibility.
+#![allow(clippy::field_reassign_with_default)]
+
+use hbsfrac::params::{Params, SceneKind};
+use hbsfrac::{RunOptions, Simulation};
+
+/// The Sh measured on the bonded sample meets the request within 0.01; porosity is an outcome
+/// and reported (it rises with Sh because hydrate fills the skeleton's pores).
+#[test]
+fn measured_saturation_meets_request() {
+    let mut last_porosity = 0.0;
+    for sh in [0.0, 0.3, 0.6] {
+        let mut p = Params::default();
+        p.sample.hydrate_saturation = sh;
+        p.seed = 3;
+        let s = hbsfrac::sample::prepare_bonded(&p, 3e-3, 3e-3).unwrap();
+        assert!(
+            (s.hydrate_saturation - sh).abs() <= 0.01,
+            "requested {sh}, measured {}",
+            s.hydrate_saturation
+        );
+        // the same number recomputed from the world
+        let again = hbsfrac::sample::saturation(&s.world);
+        assert!((again - s.hydrate_saturation).abs() < 1e-12);
+        assert!(
+            s.porosity > 0.08 && s.porosity < 0.6,
+            "porosity {}",
+            s.porosity
+        );
+        assert!(s.porosity > last_porosity);
+        last_porosity = s.porosity;
+        // every touching pair is bonded: flat joints on s_s, parallel bonds on s_h / h_h
+        assert!(s.flat_joints > 0);
+        assert_eq!(s.parallel_bonds > 0, sh > 0.0);
+        assert_eq!(s.hydrate_particles > 0, sh > 0.0);
+    }
+}
+
+/// Sediment radii honour the distribution's bounds in a real sample.
+#[test]
+fn sample_radii_within_bounds() {
+    let p = Params::default();
+    let s = hbsfrac::sample::prepare_bonded(&p, 2e-3, 2e-3).unwrap();
+    for (r, k) in s.world.p.radius.iter().zip(&s.world.p.kind) {
+        match k {
+            hbsfrac::model::Kind::Sediment => assert!(*r >= 1e-4 && *r <= 2e-4),
+            hbsfrac::model::Kind::Hydrate => assert_eq!(*r, 4e-5),
+        }
+    }
+}
+
+/// The same parameters and seed give the same state, bit for bit, on 1 and 2 threads,
+/// through preparation and loading.
+#[test]
+fn same_state_hash_on_one_and_two_threads() {
+    let run = |threads: usize| {
+        let mut p = Params::default();
+        p.scene = SceneKind::Brazilian;
+        p.sample.hydrate_saturation = 0.3;
+        p.brazilian.diameter = 2.5e-3;
+        p.seed = 9;
+        p.numerics.threads = threads;
+        let mut sim = Simulation::with_options(p, &RunOptions { use_cache: false }).unwrap();
+        assert_eq!(sim.threads(), threads);
+        let h0 = sim.state_hash();
+        sim.advance(3000).unwrap();
+        (h0, sim.state_hash(), sim.summary().cracks)
+    };
+    let a = run(1);
+    let b = run(2);
+    assert_eq!(a.0, b.0, "prepared samples differ");
+    assert_eq!(a.1, b.1, "states after loading differ");
+    assert_eq!(a.2, b.2);
+}
+
+/// Removing the hole takes out exactly the disks whose centre lies inside it, with their
+/// contacts, and consolidation reaches the requested wall stresses.
+#[test]
+fn hole_and_consolidation() {
+    let mut p = Params::default();
+    p.sample.hydrate_saturation = 0.3;
+    let s = hbsfrac::sample::prepare_bonded(&p, 3e-3, 3e-3).unwrap();
+    let mut w = s.world;
+    let c = hbsfrac::math::Vec2::new(
+        0.5 * (w.walls[0].pos + w.walls[1].pos),
+        0.5 * (w.walls[2].pos + w.walls[3].pos),
+    );
+    let n0 = w.p.len();
+    let inside = w.p.pos.iter().filter(|x| (**x - c).norm() < 3e-4).count();
+    assert!(inside > 0);
+    let removed = hbsfrac::sample::remove_hole(&mut w, c, 3e-4);
+    assert_eq!(removed, inside);
+    assert_eq!(w.p.len(), n0 - inside);
+    assert!(w.p.pos.iter().all(|x| (*x - c).norm() >= 3e-4));
+    assert!(w
+        .contacts
+        .iter()
+        .all(|k| (k.i as usize) < w.p.len() && (k.j as usize) < w.p.len()));
+    let mut mon = hbsfrac::monitor::CrackMonitor::default();
+    hbsfrac::sample::consolidate(&mut w, &p, 1e6, 2.5e6, &mut mon).unwrap();
+    assert!((w.wall_stress(0) - 1e6).abs() < 0.01 * 1e6);
+    assert!((w.wall_stress(3) - 2.5e6).abs() < 0.01 * 2.5e6);
+    assert!(w.unbalanced_force_ratio() < p.sample.ufr_tolerance);
+}
+
+/// Drained biaxial shearing at 1 MPa confinement: the peak deviatoric stress rises with Sh.
+#[test]
+fn biaxial_peak_rises_with_saturation() {
+    let mut peaks = Vec::new();
+    for sh in [0.0, 0.3, 0.6] {
+        let mut p = Params::default();
+        p.scene = SceneKind::Biaxial;
+        p.sample.hydrate_saturation = sh;
+        p.seed = 1;
+        p.biaxial.width = 2e-3;
+        p.biaxial.height = 4e-3;
+        p.biaxial.max_strain = 0.06;
+        let mut sim = Simulation::with_options(p, &RunOptions { use_cache: false }).unwrap();
+        let s = sim.run(|_| {}).unwrap();
+        let q = s.peak_deviatoric_stress_pa.unwrap();
+        // the lateral stress is held by the servo
+        if let hbsfrac::scenes::SceneState::Biaxial(b) = &sim.scene {
+            let last = b.curve.last().unwrap();
+            assert!(
+                (last.lateral_stress_pa - 1e6).abs() < 0.05e6,
+                "{}",
+                last.lateral_stress_pa
+            );
+            assert!(b.curve.len() > 50);
+        }
+        peaks.push(q);
+    }
+    assert!(
+        peaks[0] < peaks[1] && peaks[1] < peaks[2],
+        "peaks {peaks:?}"
+    );
+}
