@@ -102,3 +102,49 @@ impl CrackMonitor {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::Vec2;
+
+    fn failure(normal: Vec2, mode: CrackMode, ctype: ContactType) -> BondFailure {
+        BondFailure {
+            i: 0,
+            j: 1,
+            mode,
+            ctype,
+            point: Vec2::new(1.0, 2.0),
+            normal,
+            ri: 1e-4,
+            rj: 4e-5,
+            energy: 3.0,
+        }
+    }
+
+    #[test]
+    fn record_geometry_and_counts() {
+        let mut m = CrackMonitor::default();
+        let s = std::f64::consts::FRAC_1_SQRT_2;
+        m.record(
+            0.5,
+            &[
+                failure(Vec2::new(1.0, 0.0), CrackMode::Tensile, ContactType::SS),
+                failure(Vec2::new(s, s), CrackMode::Shear, ContactType::SH),
+                failure(Vec2::new(0.0, -1.0), CrackMode::Tensile, ContactType::HH),
+            ],
+        );
+        let r = &m.records;
+        // perpendicular to the line of centres, in [0, 180)
+        assert!((r[0].orientation_deg - 90.0).abs() < 1e-12);
+        assert!((r[1].orientation_deg - 135.0).abs() < 1e-12);
+        assert!(r[2].orientation_deg.abs() < 1e-12);
+        assert!((r[0].length - 4.0 * 1e-4 * 4e-5 / 1.4e-4).abs() < 1e-18);
+        assert_eq!((r[0].x, r[0].y, r[0].time), (1.0, 2.0, 0.5));
+        let c = &m.counts;
+        assert_eq!((c.total, c.tensile, c.shear), (3, 2, 1));
+        assert_eq!((c.ss, c.sh, c.hh), (1, 1, 1));
+        assert_eq!((c.ss_tensile, c.sh_shear, c.hh_tensile), (1, 1, 1));
+        assert_eq!(m.energy, 9.0);
+    }
+}
