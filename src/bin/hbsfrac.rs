@@ -376,16 +376,17 @@ fn cmd_calibrate(a: CalArgs) -> Result<(), Error> {
         ));
         fit_pts.push((sh, mean));
     }
-    let (fa, fb) = exp_fit(&fit_pts);
-    md.push_str(&format!(
-        "\nFit: sigma_t = {:.3} MPa * exp({:.3} * Sh) (paper's points fit: {})\n",
-        fa / 1e6,
-        fb,
-        {
-            let (pa, pb) = exp_fit(&paper);
-            format!("{:.3} MPa * exp({:.3} * Sh)", pa / 1e6, pb)
-        }
-    ));
+    let (pa, pb) = exp_fit(&paper);
+    if fit_pts.len() >= 2 {
+        let (fa, fb) = exp_fit(&fit_pts);
+        md.push_str(&format!(
+            "\nFit: sigma_t = {:.3} MPa * exp({:.3} * Sh) (the paper's four points: {:.3} MPa * exp({:.3} * Sh))\n",
+            fa / 1e6,
+            fb,
+            pa / 1e6,
+            pb
+        ));
+    }
     std::fs::write(a.out.join("calibration.md"), &md)
         .map_err(|e| Error::io("calibration.md", e))?;
     println!("{md}");

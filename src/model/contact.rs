@@ -229,8 +229,9 @@ impl Contact {
 
     /// Install a bond at centre distance `d`: a flat joint on s_s pairs, a linear parallel
     /// bond otherwise. Bond forces start at zero; a flat joint on a compressed contact keeps
-    /// the contact's compressive force (its reference is min(d, ri + rj)), so installation
-    /// does not unload the sample.
+    /// the contact's compressive force (its reference is max(d, ri + rj): touching for an
+    /// overlapping pair, the current distance across a gap), so installation neither unloads
+    /// the sample nor pre-stresses a joint in tension.
     pub fn install_bond(&mut self, d: f64, ri: f64, rj: f64, laws: &Laws) {
         self.mr = 0.0;
         match self.ctype {
@@ -241,7 +242,7 @@ impl Contact {
                 self.kn = kn;
                 self.ks = ks;
                 self.kroll = 0.0;
-                self.d0 = d.min(ri + rj);
+                self.d0 = d.max(ri + rj);
                 self.kbn = 0.0;
                 self.kbs = 0.0;
                 self.kbm = 0.0;
@@ -447,6 +448,35 @@ mod tests {
         b.install_bond(2.0 * r, r, r, &laws);
         b.evaluate(&s, 1e-6, &laws);
         assert!(b.mb.abs() > 0.0);
+    }
+
+    #[test]
+    fn flat_joint_installation_keeps_compression_and_adds_no_tension() {
+        let laws = Laws::new(&Material::default());
+        let r = 1e-4;
+        // across a gap: zero force at installation
+        let mut c = Contact::new(0, 1, ContactType::SS, r, r, &laws);
+        let gap = 8e-6;
+        c.install_bond(2.0 * r + gap, r, r, &laws);
+        c.evaluate(&pair(2.0 * r + gap, r), 1e-7, &laws);
+        assert_eq!(c.fn_, 0.0);
+        assert_eq!(c.force_j, Vec2::ZERO);
+        // on an overlap: the compressive force of the contact is kept
+        let ov = 2e-6;
+        let mut c = Contact::new(0, 1, ContactType::SS, r, r, &laws);
+        c.evaluate(&pair(2.0 * r - ov, r), 1e-7, &laws);
+        let before = c.fn_;
+        c.install_bond(2.0 * r - ov, r, r, &laws);
+        c.evaluate(&pair(2.0 * r - ov, r), 1e-7, &laws);
+        assert!((c.fn_ - before).abs() < 1e-9 * before, "{} vs {before}", c.fn_);
+        // a parallel bond starts at zero bond force whatever the gap
+        let mut b = Contact::new(0, 1, ContactType::SH, r, 0.4 * r, &laws);
+        let mut s = pair(1.4 * r + gap, r);
+        s.rj = 0.4 * r;
+        b.install_bond(1.4 * r + gap, r, 0.4 * r, &laws);
+        b.evaluate(&s, 1e-7, &laws);
+        assert_eq!(b.fbn, 0.0);
+        assert_eq!(b.force_j, Vec2::ZERO);
     }
 
     #[test]
