@@ -17,10 +17,12 @@ pub struct Throughput {
     pub particle_steps_per_s: f64,
     pub hydrate_saturation: f64,
     pub dt_s: f64,
+    pub rebuilds: u64,
 }
 
-/// Cycles per second of a dry bonded square sample (no walls moving, no failures expected:
-/// the sample sits at its installation stress), timed after a short warm-up.
+/// Cycles per second of a dry bonded square sample whose servo walls are driving it from the
+/// installation stress toward the paper's in-situ stresses (sigma_x = 1 MPa, sigma_y = 2.5 MPa),
+/// so particles move and the neighbour list is rebuilt as in a real stage; no density scaling.
 pub fn dem_throughput(p: &Params, size: f64, steps: u64, use_cache: bool) -> Result<Throughput> {
     p.validate()?;
     let mut b = rayon::ThreadPoolBuilder::new();
@@ -33,9 +35,14 @@ pub fn dem_throughput(p: &Params, size: f64, steps: u64, use_cache: bool) -> Res
         let (s, _) = cache::cached(p, &key, use_cache, || sample::prepare_bonded(p, size, size))?;
         let mut w = s.world;
         w.set_density_scaling(false);
+        w.walls[0].servo = Some(1e6);
+        w.walls[1].servo = Some(1e6);
+        w.walls[2].servo = Some(2.5e6);
+        w.walls[3].servo = Some(2.5e6);
         for _ in 0..100 {
             w.step();
         }
+        let r0 = w.rebuilds;
         let t0 = Instant::now();
         for _ in 0..steps {
             w.step();
@@ -51,6 +58,7 @@ pub fn dem_throughput(p: &Params, size: f64, steps: u64, use_cache: bool) -> Res
             particle_steps_per_s: w.p.len() as f64 * steps as f64 / dt,
             hydrate_saturation: s.hydrate_saturation,
             dt_s: w.dt,
+            rebuilds: w.rebuilds - r0,
         })
     })
 }

@@ -204,8 +204,8 @@ pub struct SampleParams {
     pub sediment_density: f64,
     pub hydrate_density: f64,
     /// Isotropic wall stress (Pa) at which the mixture is jammed and the bonds are installed.
-    /// Low against the bond strengths (1-2 MPa), so that little stress is locked into the bonds
-    /// when a specimen is later cut free or unloaded (the paper gives no value).
+    /// The paper gives no value; 0.1 MPa is a twentieth of the bond strengths, so little stress
+    /// is locked into the bonds when a specimen is later cut free or unloaded.
     pub install_stress: f64,
     /// Solid area fraction at which the disks are generated (at reduced radii) and grown.
     pub generation_fraction: f64,

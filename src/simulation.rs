@@ -57,6 +57,8 @@ pub struct Summary {
     pub provenance: Provenance,
     pub sample: SampleInfo,
     pub particles: usize,
+    /// Free fragments thrown far off the specimen and removed from the run.
+    pub debris_removed: usize,
     pub steps: u64,
     pub simulated_time_s: f64,
     pub dt_s: f64,
@@ -90,6 +92,7 @@ pub struct Simulation {
     wall_time: f64,
     steps_at_start: u64,
     region: (Vec2, Vec2),
+    debris: usize,
 }
 
 fn build_pool(threads: usize) -> Result<rayon::ThreadPool> {
@@ -153,6 +156,7 @@ impl Simulation {
             wall_time: t0.elapsed().as_secs_f64(),
             steps_at_start,
             region: (Vec2::new(x0, y0), Vec2::new(x1, y1)),
+            debris: 0,
         })
     }
 
@@ -168,7 +172,8 @@ impl Simulation {
         } = self;
         let done = pool.install(|| scene.advance(world, monitor, n));
         self.wall_time += t0.elapsed().as_secs_f64();
-        self.world
+        self.debris += self
+            .world
             .check_health(self.region.0, self.region.1)
             .map_err(|what| Error::Unstable {
                 time: self.world.time,
@@ -209,6 +214,7 @@ impl Simulation {
             },
             sample: self.sample.clone(),
             particles: self.world.p.len(),
+            debris_removed: self.debris,
             steps: self.world.steps - self.steps_at_start,
             simulated_time_s: self.world.time,
             dt_s: self.world.dt,

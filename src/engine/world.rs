@@ -646,26 +646,52 @@ impl World {
         h.finish()
     }
 
-    /// Detect a broken state: non-finite positions or velocities, or particles far outside the
-    /// region `[lo, hi]` (escape).
-    pub fn check_health(&self, lo: Vec2, hi: Vec2) -> Result<(), String> {
-        let span = (hi - lo).norm();
+    /// Detect a broken state: non-finite positions or velocities, or particles in contact far
+    /// outside the region `[lo, hi]` (escape). Free debris far outside is removed
+    /// (`remove_debris`); the count is returned.
+    pub fn check_health(&mut self, lo: Vec2, hi: Vec2) -> Result<usize, String> {
         for i in 0..self.p.len() {
             let x = self.p.pos[i];
             let v = self.p.vel[i];
             if !(x.x.is_finite() && x.y.is_finite() && v.x.is_finite() && v.y.is_finite()) {
-                return Err(format!(
-                    "particle {i} has a non-finite position or velocity"
-                ));
+                return Err(format!("particle {i} has a non-finite position or velocity"));
             }
-            if x.x < lo.x - span || x.x > hi.x + span || x.y < lo.y - span || x.y > hi.y + span {
+        }
+        self.remove_debris(lo, hi)
+    }
+
+    /// Remove debris: particles outside `[lo, hi]` grown by its diagonal that touch nothing and
+    /// are bonded to nothing (fragments thrown off a failing specimen). A particle that is
+    /// outside but still in contact is not debris and is reported as an error (escape).
+    /// Returns the number removed.
+    pub fn remove_debris(&mut self, lo: Vec2, hi: Vec2) -> Result<usize, String> {
+        let span = (hi - lo).norm();
+        let out: Vec<bool> = self
+            .p
+            .pos
+            .iter()
+            .map(|x| {
+                x.x < lo.x - span || x.x > hi.x + span || x.y < lo.y - span || x.y > hi.y + span
+            })
+            .collect();
+        if !out.iter().any(|o| *o) {
+            return Ok(0);
+        }
+        for c in &self.contacts {
+            if (out[c.i as usize] || out[c.j as usize])
+                && (c.is_bonded() || c.force_j != Vec2::ZERO)
+            {
+                let k = if out[c.i as usize] { c.i } else { c.j };
                 return Err(format!(
-                    "particle {i} left the sample region (at {:.3e}, {:.3e})",
-                    x.x, x.y
+                    "particle {k} left the sample region while still in contact (at {:.3e}, {:.3e})",
+                    self.p.pos[k as usize].x, self.p.pos[k as usize].y
                 ));
             }
         }
-        Ok(())
+        let keep: Vec<bool> = out.iter().map(|o| !o).collect();
+        let n = out.iter().filter(|o| **o).count();
+        self.remove_particles(&keep);
+        Ok(n)
     }
 
     /// Install bonds on every pair whose surface gap is below `gap` (flat joints on s_s,

@@ -202,7 +202,7 @@ pub fn cycle_to_equilibrium(
             }
         }
         n += CHECK_EVERY;
-        w.check_health(lo, hi).map_err(|what| Error::Unstable {
+        w.check_health(lo, hi).map(|_| ()).map_err(|what| Error::Unstable {
             time: w.time,
             step: w.steps,
             what: format!("{stage}: {what}"),
