@@ -47,7 +47,9 @@ impl std::str::FromStr for SceneKind {
     }
 }
 
-/// Flat joint between two sediment grains (the paper's no-moment form).
+/// Flat joint between two sediment grains (the paper's no-moment form). Defaults are the
+/// paper's Table 1 except the strengths, which are calibrated to the paper's Brazilian
+/// tensile strengths (docs/calibration.md).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FlatJointParams {
@@ -75,15 +77,17 @@ impl Default for FlatJointParams {
             ec: 3.8e7,
             kr: 1.5,
             mu: 0.25,
-            tensile_strength: 2.1e6,
-            cohesion: 2.1e6,
+            // Table 1 gives 2.1e6; calibrated x 0.714 (docs/calibration.md)
+            tensile_strength: 1.5e6,
+            cohesion: 1.5e6,
             friction_angle_deg: 10.0,
             radius_multiplier: 1.0,
         }
     }
 }
 
-/// Linear parallel bond at sediment-hydrate and hydrate-hydrate contacts.
+/// Linear parallel bond at sediment-hydrate and hydrate-hydrate contacts. Defaults are the
+/// paper's Table 1 except the strengths (calibrated, docs/calibration.md).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ParallelBondParams {
@@ -115,8 +119,9 @@ impl Default for ParallelBondParams {
             mu: 0.04,
             ecb: 4.2e8,
             krb: 1.5,
-            tensile_strength: 2.4e7,
-            cohesion: 2.4e7,
+            // Table 1 gives 2.4e7; calibrated x 0.708 (docs/calibration.md)
+            tensile_strength: 1.7e7,
+            cohesion: 1.7e7,
             friction_angle_deg: 10.0,
             radius_multiplier: 1.0,
         }

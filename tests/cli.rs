@@ -152,5 +152,5 @@ fn print_params_shows_the_resolved_set() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["sample"]["hydrate_saturation"], 0.35);
     assert_eq!(v["sample"]["install_stress"], 2e5);
-    assert_eq!(v["material"]["flat_joint"]["tensile_strength"], 2.1e6);
+    assert_eq!(v["material"]["flat_joint"]["tensile_strength"], 1.5e6);
 }

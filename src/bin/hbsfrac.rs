@@ -108,6 +108,9 @@ struct CalArgs {
     seeds: u64,
     #[arg(long, default_value = "out/calibration")]
     out: PathBuf,
+    /// Runs in parallel (0 = one per core); each run uses one thread.
+    #[arg(long, default_value_t = 0)]
+    jobs: usize,
 }
 
 #[derive(Args)]
@@ -315,39 +318,74 @@ fn cmd_calibrate(a: CalArgs) -> Result<(), Error> {
     let mut base = resolve(&a.p)?;
     base.scene = SceneKind::Brazilian;
     std::fs::create_dir_all(&a.out).map_err(|e| Error::io(a.out.display().to_string(), e))?;
+    // the runs go in parallel, one thread each (a run's numbers do not depend on it)
+    let jobs: Vec<(f64, u64)> = a
+        .sh_list
+        .iter()
+        .flat_map(|&sh| (1..=a.seeds).map(move |seed| (sh, seed)))
+        .collect();
+    let workers = if a.jobs == 0 {
+        std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
+    } else {
+        a.jobs
+    };
+    // plain worker threads take jobs from a shared counter: a rayon pool would start further
+    // jobs while one waits on its own simulation's pool, running them all at once
+    let o = opts(&a.p);
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let slots: Vec<std::sync::Mutex<Option<Result<(f64, u64, Summary), Error>>>> =
+        jobs.iter().map(|_| std::sync::Mutex::new(None)).collect();
+    std::thread::scope(|scope| {
+        for _ in 0..workers.min(jobs.len()).max(1) {
+            scope.spawn(|| loop {
+                let k = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                if k >= jobs.len() {
+                    break;
+                }
+                let (sh, seed) = jobs[k];
+                let r = (|| {
+                    let mut p = base.clone();
+                    p.sample.hydrate_saturation = sh;
+                    p.seed = seed;
+                    p.numerics.threads = 1;
+                    p.validate()?;
+                    let (sim, s) = run_one(p, &o, true)?;
+                    let dir = a.out.join(format!("sh{sh}_seed{seed}"));
+                    hbsfrac::io::write_outputs(&dir, &sim, &s)?;
+                    eprintln!(
+                        "Sh = {sh}, seed {seed}: sigma_t = {:.4} MPa ({} cracks, {:.0} s)",
+                        s.tensile_strength_pa.unwrap_or(f64::NAN) / 1e6,
+                        s.cracks.total,
+                        s.wall_time_s
+                    );
+                    Ok((sh, seed, s))
+                })();
+                *slots[k].lock().unwrap() = Some(r);
+            });
+        }
+    });
+    let results: Vec<Result<(f64, u64, Summary), Error>> = slots
+        .into_iter()
+        .map(|m| m.into_inner().unwrap().expect("every job ran"))
+        .collect();
     let mut rows = Vec::new();
     let mut csv = String::from("hydrate_saturation,seed,measured_sh,porosity,particles,tensile_strength_pa,cracks,cracks_tensile,cracks_shear,prep_cracks,wall_time_s\n");
-    for &sh in &a.sh_list {
-        for seed in 1..=a.seeds {
-            let mut p = base.clone();
-            p.sample.hydrate_saturation = sh;
-            p.seed = seed;
-            p.validate()?;
-            eprintln!("Sh = {sh}, seed {seed} ...");
-            let (sim, s) = run_one(p, &opts(&a.p), true)?;
-            let dir = a.out.join(format!("sh{sh}_seed{seed}"));
-            hbsfrac::io::write_outputs(&dir, &sim, &s)?;
-            let st = s.tensile_strength_pa.unwrap_or(f64::NAN);
-            eprintln!(
-                "  sigma_t = {:.4} MPa ({} cracks, {:.0} s)",
-                st / 1e6,
-                s.cracks.total,
-                s.wall_time_s
-            );
-            csv.push_str(&format!(
-                "{sh},{seed},{:.5},{:.5},{},{:e},{},{},{},{},{:.2}\n",
-                s.sample.hydrate_saturation,
-                s.sample.porosity,
-                s.particles,
-                st,
-                s.cracks.total,
-                s.cracks.tensile,
-                s.cracks.shear,
-                s.prep_cracks.total,
-                s.wall_time_s
-            ));
-            rows.push((sh, st));
-        }
+    for r in results {
+        let (sh, seed, s) = r?;
+        let st = s.tensile_strength_pa.unwrap_or(f64::NAN);
+        csv.push_str(&format!(
+            "{sh},{seed},{:.5},{:.5},{},{:e},{},{},{},{},{:.2}\n",
+            s.sample.hydrate_saturation,
+            s.sample.porosity,
+            s.particles,
+            st,
+            s.cracks.total,
+            s.cracks.tensile,
+            s.cracks.shear,
+            s.prep_cracks.total,
+            s.wall_time_s
+        ));
+        rows.push((sh, st));
     }
     std::fs::write(a.out.join("calibration.csv"), &csv)
         .map_err(|e| Error::io("calibration.csv", e))?;

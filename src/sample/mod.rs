@@ -22,7 +22,7 @@ use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
 /// Version of the preparation algorithm: part of every cache key.
-pub const SAMPLE_FORMAT: &str = "hbsfrac-sample-4";
+pub const SAMPLE_FORMAT: &str = "hbsfrac-sample-5";
 
 /// Radii are generated at this fraction of their final value and grown.
 const START_SCALE: f64 = 0.6;
@@ -316,6 +316,18 @@ fn pack(
     Ok((w, mon, steps))
 }
 
+fn settle(w: &mut World, params: &Params, mon: &mut CrackMonitor) -> Result<u64> {
+    let sp = &params.sample;
+    cycle_to_equilibrium(
+        w,
+        "bonded sample at the installation stress",
+        sp.stress_tolerance,
+        sp.ufr_tolerance,
+        sp.max_stage_steps,
+        mon,
+    )
+}
+
 fn jam(w: &mut World, params: &Params, mon: &mut CrackMonitor) -> Result<u64> {
     let sp = &params.sample;
     cycle_to_equilibrium(
@@ -328,11 +340,11 @@ fn jam(w: &mut World, params: &Params, mon: &mut CrackMonitor) -> Result<u64> {
     )
 }
 
-/// Number of touching contacts of each particle.
+/// Number of touching or bonded contacts of each particle.
 fn coordination(w: &World) -> Vec<u32> {
     let mut z = vec![0u32; w.p.len()];
     for c in &w.contacts {
-        if c.fn_ > 0.0 {
+        if c.fn_ > 0.0 || c.is_bonded() {
             z[c.i as usize] += 1;
             z[c.j as usize] += 1;
         }
@@ -340,9 +352,9 @@ fn coordination(w: &World) -> Vec<u32> {
     z
 }
 
-/// Trim the composition: remove the `k` hydrate disks that carry the least (rattlers first,
-/// then fewest contacts; ties broken by a seeded shuffle), which lowers Sh by one disk area
-/// each without disturbing the load-bearing skeleton.
+/// Trim the composition: remove the `k` hydrate disks that are least connected (free
+/// rattlers first, then fewest touching or bonded contacts; ties broken by a seeded shuffle),
+/// which lowers Sh by one disk area each with the least disturbance of the skeleton.
 fn trim_hydrates(w: &mut World, k: usize, seed: u64) {
     let z = coordination(w);
     let mut rng = Rng::new(seed ^ 0x7472_696d);
@@ -385,11 +397,18 @@ pub fn prepare_bonded(params: &Params, width: f64, height: f64) -> Result<Sample
     for it in 1..=6u32 {
         let (mut w, mut mon, steps) = pack(params, width, height, share, params.seed)?;
         total_steps += steps;
+        // friction on, bonds in; the linear part of a parallel bond is stiffer than the
+        // unbonded contact it replaces (Ec 4.2e8 against 3.8e7), so the bonded sample finds its
+        // equilibrium at the installation stress again before Sh is measured
+        w.laws.friction_scale = 1.0;
+        w.install_bonds(params.material.install_gap);
+        total_steps += settle(&mut w, params, &mut mon)?;
         let sh = saturation(&w);
         let (a_s, a_h) = solid_areas(&w.p);
         let n_m = 1.0 - (a_s + a_h) / box_area(&w);
         if target == 0.0 || (sh >= target - tol && sh <= target + 0.03) {
-            // trim the excess (twice at most: removing a load-bearing disk moves the walls)
+            // trim the excess (three passes at most: removing a load-bearing disk moves the
+            // walls)
             for _ in 0..3 {
                 let sh = saturation(&w);
                 if sh <= target + 0.5 * tol || target == 0.0 {
@@ -402,24 +421,10 @@ pub fn prepare_bonded(params: &Params, width: f64, height: f64) -> Result<Sample
                     break;
                 }
                 trim_hydrates(&mut w, k, params.seed);
-                total_steps += jam(&mut w, params, &mut mon)?;
+                total_steps += settle(&mut w, params, &mut mon)?;
             }
             let sh = saturation(&w);
             if (sh - target).abs() <= tol {
-                w.laws.friction_scale = 1.0;
-                w.install_bonds(params.material.install_gap);
-                // the linear part of a parallel bond is stiffer than the unbonded contact it
-                // replaces (Ec 4.2e8 against 3.8e7): let the bonded sample find its
-                // equilibrium at the installation stress again
-                total_steps += cycle_to_equilibrium(
-                    &mut w,
-                    "bonded sample at the installation stress",
-                    sp.stress_tolerance,
-                    sp.ufr_tolerance,
-                    sp.max_stage_steps,
-                    &mut mon,
-                )?;
-                let sh = saturation(&w);
                 let (a_s, a_h) = solid_areas(&w.p);
                 let a_box = box_area(&w);
                 let (fj, pb) = w.bond_counts();
