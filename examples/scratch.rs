@@ -11,12 +11,20 @@ fn main() {
     p.material.flat_joint.cohesion = 1.302e6;
     let t = std::time::Instant::now();
     let s = sample::prepare_bonded(&p, size, size).unwrap();
-    println!("prep cracks {} t {:?}", s.prep_cracks.counts.total, t.elapsed());
-    for r in s.prep_cracks.records.iter().take(5) { println!("{:?}", r); }
+    println!(
+        "prep cracks {} t {:?}",
+        s.prep_cracks.counts.total,
+        t.elapsed()
+    );
+    for r in s.prep_cracks.records.iter().take(5) {
+        println!("{:?}", r);
+    }
     let mut w = s.world;
     let mut mon = hbsfrac::monitor::CrackMonitor::default();
     let b = hbsfrac::scenes::Brazilian::setup(&mut w, &p, &mut mon).unwrap();
     println!("after cut+relax {} ; time {:e}", mon.counts.total, w.time);
-    for r in mon.records.iter().take(5) { println!("{:?}", r); }
+    for r in mon.records.iter().take(5) {
+        println!("{:?}", r);
+    }
     let _ = b;
 }

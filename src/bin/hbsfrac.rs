@@ -325,7 +325,9 @@ fn cmd_calibrate(a: CalArgs) -> Result<(), Error> {
         .flat_map(|&sh| (1..=a.seeds).map(move |seed| (sh, seed)))
         .collect();
     let workers = if a.jobs == 0 {
-        std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
     } else {
         a.jobs
     };
@@ -333,8 +335,8 @@ fn cmd_calibrate(a: CalArgs) -> Result<(), Error> {
     // jobs while one waits on its own simulation's pool, running them all at once
     let o = opts(&a.p);
     let next = std::sync::atomic::AtomicUsize::new(0);
-    let slots: Vec<std::sync::Mutex<Option<Result<(f64, u64, Summary), Error>>>> =
-        jobs.iter().map(|_| std::sync::Mutex::new(None)).collect();
+    type Slot = std::sync::Mutex<Option<Result<(f64, u64, Summary), Error>>>;
+    let slots: Vec<Slot> = jobs.iter().map(|_| std::sync::Mutex::new(None)).collect();
     std::thread::scope(|scope| {
         for _ in 0..workers.min(jobs.len()).max(1) {
             scope.spawn(|| loop {

@@ -654,7 +654,9 @@ impl World {
             let x = self.p.pos[i];
             let v = self.p.vel[i];
             if !(x.x.is_finite() && x.y.is_finite() && v.x.is_finite() && v.y.is_finite()) {
-                return Err(format!("particle {i} has a non-finite position or velocity"));
+                return Err(format!(
+                    "particle {i} has a non-finite position or velocity"
+                ));
             }
         }
         self.remove_debris(lo, hi)

@@ -468,7 +468,11 @@ mod tests {
         let before = c.fn_;
         c.install_bond(2.0 * r - ov, r, r, &laws);
         c.evaluate(&pair(2.0 * r - ov, r), 1e-7, &laws);
-        assert!((c.fn_ - before).abs() < 1e-9 * before, "{} vs {before}", c.fn_);
+        assert!(
+            (c.fn_ - before).abs() < 1e-9 * before,
+            "{} vs {before}",
+            c.fn_
+        );
         // a parallel bond starts at zero bond force whatever the gap
         let mut b = Contact::new(0, 1, ContactType::SH, r, 0.4 * r, &laws);
         let mut s = pair(1.4 * r + gap, r);

@@ -22,7 +22,7 @@ use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
 /// Version of the preparation algorithm: part of every cache key.
-pub const SAMPLE_FORMAT: &str = "hbsfrac-sample-5";
+pub const SAMPLE_FORMAT: &str = "hbsfrac-sample-6";
 
 /// Radii are generated at this fraction of their final value and grown.
 const START_SCALE: f64 = 0.6;
@@ -202,11 +202,13 @@ pub fn cycle_to_equilibrium(
             }
         }
         n += CHECK_EVERY;
-        w.check_health(lo, hi).map(|_| ()).map_err(|what| Error::Unstable {
-            time: w.time,
-            step: w.steps,
-            what: format!("{stage}: {what}"),
-        })?;
+        w.check_health(lo, hi)
+            .map(|_| ())
+            .map_err(|what| Error::Unstable {
+                time: w.time,
+                step: w.steps,
+                what: format!("{stage}: {what}"),
+            })?;
         let mut ok = w.unbalanced_force_ratio() < ufr_tol;
         for k in 0..w.walls.len() {
             if let Some(t) = w.walls[k].servo {
@@ -394,7 +396,10 @@ pub fn prepare_bonded(params: &Params, width: f64, height: f64) -> Result<Sample
     let mut share = share_for(aim, 0.16 - 0.06 * target);
     let mut hist: Vec<(f64, f64)> = Vec::new();
     let mut total_steps = 0;
-    for it in 1..=6u32 {
+    // shares known to give too little / too much hydrate (a bracket for bisection)
+    let mut low: Option<f64> = None;
+    let mut high: Option<f64> = None;
+    for it in 1..=10u32 {
         let (mut w, mut mon, steps) = pack(params, width, height, share, params.seed)?;
         total_steps += steps;
         // friction on, bonds in; the linear part of a parallel bond is stiffer than the
@@ -446,23 +451,31 @@ pub fn prepare_bonded(params: &Params, width: f64, height: f64) -> Result<Sample
             }
         }
         hist.push((share, sh));
-        share = if hist.len() >= 2 {
-            // secant on Sh(share), guarded by the fixed point
-            let (s0, h0) = hist[hist.len() - 2];
-            let (s1, h1) = hist[hist.len() - 1];
-            let fp = share_for(aim, n_m);
-            let sec = if (h1 - h0).abs() > 1e-4 {
-                s1 + (aim - h1) * (s1 - s0) / (h1 - h0)
-            } else {
-                fp
-            };
-            if sec.is_finite() && (sec - fp).abs() < 0.5 * fp.max(0.01) {
-                sec.clamp(0.0, 0.999)
-            } else {
-                fp
-            }
+        if sh < target - tol {
+            low = Some(low.map_or(share, |l: f64| l.max(share)));
         } else {
-            share_for(aim, n_m)
+            high = Some(high.map_or(share, |h: f64| h.min(share)));
+        }
+        share = match (low, high) {
+            // bracketed: bisect (Sh jumps with the random packing, so a secant can stall)
+            (Some(l), Some(h)) => 0.5 * (l + h),
+            _ if hist.len() >= 2 => {
+                // secant on Sh(share), guarded by the fixed point
+                let (s0, h0) = hist[hist.len() - 2];
+                let (s1, h1) = hist[hist.len() - 1];
+                let fp = share_for(aim, n_m);
+                let sec = if (h1 - h0).abs() > 1e-4 {
+                    s1 + (aim - h1) * (s1 - s0) / (h1 - h0)
+                } else {
+                    fp
+                };
+                if sec.is_finite() && (sec - fp).abs() < 0.5 * fp.max(0.01) {
+                    sec.clamp(0.0, 0.999)
+                } else {
+                    fp
+                }
+            }
+            _ => share_for(aim, n_m),
         };
     }
     Err(Error::Saturation {
