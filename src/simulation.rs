@@ -77,6 +77,10 @@ pub struct Summary {
     pub peak_deviatoric_stress_pa: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub axial_strain_at_peak: Option<f64>,
+    /// Biaxial: whether the deviatoric stress peaked before the end strain (false means the
+    /// sample was still hardening and the "peak" is the largest value reached).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub peak_reached: Option<bool>,
     pub state_hash: String,
 }
 
@@ -227,6 +231,7 @@ impl Simulation {
             peak_force_n_per_m: None,
             peak_deviatoric_stress_pa: None,
             axial_strain_at_peak: None,
+            peak_reached: None,
             state_hash: format!("{:016x}", self.state_hash()),
         };
         match &self.scene {
@@ -237,6 +242,7 @@ impl Simulation {
             SceneState::Biaxial(b) => {
                 s.peak_deviatoric_stress_pa = Some(b.peak_q);
                 s.axial_strain_at_peak = Some(b.peak_strain);
+                s.peak_reached = Some(b.peak_reached());
             }
         }
         s

@@ -90,6 +90,7 @@ fn biaxial_run_writes_curve_and_peak() {
     assert!(st.success());
     let s = summary(&out);
     assert!(s["peak_deviatoric_stress_pa"].as_f64().unwrap() > 0.0);
+    assert!(s["peak_reached"].is_boolean());
     let curve = std::fs::read_to_string(out.join("curve.csv")).unwrap();
     assert!(curve.starts_with("time_s,axial_strain"));
     assert!(curve.lines().count() > 100);

@@ -281,9 +281,14 @@ fn print_table(s: &Summary) {
     }
     if let Some(q) = s.peak_deviatoric_stress_pa {
         println!(
-            "peak deviatoric       {:.4} MPa at axial strain {:.4}",
+            "peak deviatoric       {:.4} MPa at axial strain {:.4}{}",
             q / 1e6,
-            s.axial_strain_at_peak.unwrap_or(0.0)
+            s.axial_strain_at_peak.unwrap_or(0.0),
+            if s.peak_reached == Some(false) {
+                " (no peak: still hardening at the end strain)"
+            } else {
+                ""
+            }
         );
     }
     let c = &s.cracks;

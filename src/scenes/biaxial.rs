@@ -77,6 +77,12 @@ impl Biaxial {
         })
     }
 
+    /// Whether the deviatoric stress peaked before the last two recording intervals (else the
+    /// sample was still hardening at the end strain).
+    pub fn peak_reached(&self) -> bool {
+        self.peak_strain < self.max_strain - 2.0 * self.record_step
+    }
+
     pub fn progress(&self) -> f64 {
         if self.finished {
             1.0
