@@ -131,29 +131,6 @@ impl Rng {
     }
 }
 
-/// Standard normal CDF, through libm's erfc.
-pub fn normal_cdf(z: f64) -> f64 {
-    0.5 * libm::erfc(-z / std::f64::consts::SQRT_2)
-}
-
-/// Inverse of the standard normal CDF by bisection on `normal_cdf` (used only while sampling
-/// radii; exact to ~1e-14 and fully deterministic).
-pub fn normal_inv_cdf(p: f64) -> f64 {
-    let (mut lo, mut hi) = (-40.0f64, 40.0f64);
-    for _ in 0..200 {
-        let mid = 0.5 * (lo + hi);
-        if normal_cdf(mid) < p {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-        if hi - lo < 1e-15 {
-            break;
-        }
-    }
-    0.5 * (lo + hi)
-}
-
 /// FNV-1a 64-bit hash: stable across builds and platforms (used for cache keys and state
 /// hashes).
 pub fn fnv1a(bytes: &[u8]) -> u64 {
@@ -203,11 +180,5 @@ mod tests {
             s += x;
         }
         assert!((s / 10000.0 - 0.5).abs() < 0.02);
-    }
-    #[test]
-    fn inverse_normal_cdf_round_trips() {
-        for p in [0.01, 0.2, 0.5, 0.77, 0.999] {
-            assert!((normal_cdf(normal_inv_cdf(p)) - p).abs() < 1e-12);
-        }
     }
 }

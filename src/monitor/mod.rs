@@ -93,6 +93,14 @@ pub struct CrackMonitor {
 }
 
 impl CrackMonitor {
+    /// One cycle of `w`, with its bond failures recorded here.
+    pub fn step(&mut self, w: &mut crate::engine::World) {
+        w.step();
+        if !w.failures.is_empty() {
+            self.record(w.time, &w.failures);
+        }
+    }
+
     pub fn record(&mut self, time: f64, failures: &[BondFailure]) {
         for f in failures {
             let r = CrackRecord::from_failure(time, f);

@@ -196,10 +196,7 @@ pub fn cycle_to_equilibrium(
     let mut n = 0u64;
     loop {
         for _ in 0..CHECK_EVERY {
-            w.step();
-            if !w.failures.is_empty() {
-                mon.record(w.time, &w.failures);
-            }
+            mon.step(w);
         }
         n += CHECK_EVERY;
         w.check_health(lo, hi)
@@ -314,27 +311,18 @@ fn pack(
         wall.servo = Some(sp.install_stress);
     }
     let mut mon = CrackMonitor::default();
-    steps += jam(&mut w, params, &mut mon)?;
+    steps += settle(&mut w, params, &mut mon, "isotropic packing")?;
     Ok((w, mon, steps))
 }
 
-fn settle(w: &mut World, params: &Params, mon: &mut CrackMonitor) -> Result<u64> {
-    let sp = &params.sample;
-    cycle_to_equilibrium(
-        w,
-        "bonded sample at the installation stress",
-        sp.stress_tolerance,
-        sp.ufr_tolerance,
-        sp.max_stage_steps,
-        mon,
-    )
-}
+const BONDED: &str = "bonded sample at the installation stress";
 
-fn jam(w: &mut World, params: &Params, mon: &mut CrackMonitor) -> Result<u64> {
+/// Cycle to equilibrium at the installation stress (before or after bonding).
+fn settle(w: &mut World, params: &Params, mon: &mut CrackMonitor, stage: &str) -> Result<u64> {
     let sp = &params.sample;
     cycle_to_equilibrium(
         w,
-        "isotropic packing",
+        stage,
         sp.stress_tolerance,
         sp.ufr_tolerance,
         sp.max_stage_steps,
@@ -407,7 +395,7 @@ pub fn prepare_bonded(params: &Params, width: f64, height: f64) -> Result<Sample
         // equilibrium at the installation stress again before Sh is measured
         w.laws.friction_scale = 1.0;
         w.install_bonds(params.material.install_gap);
-        total_steps += settle(&mut w, params, &mut mon)?;
+        total_steps += settle(&mut w, params, &mut mon, BONDED)?;
         let sh = saturation(&w);
         let (a_s, a_h) = solid_areas(&w.p);
         let n_m = 1.0 - (a_s + a_h) / box_area(&w);
@@ -426,7 +414,7 @@ pub fn prepare_bonded(params: &Params, width: f64, height: f64) -> Result<Sample
                     break;
                 }
                 trim_hydrates(&mut w, k, params.seed);
-                total_steps += settle(&mut w, params, &mut mon)?;
+                total_steps += settle(&mut w, params, &mut mon, BONDED)?;
             }
             let sh = saturation(&w);
             if (sh - target).abs() <= tol {

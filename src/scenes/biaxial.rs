@@ -112,10 +112,7 @@ impl Biaxial {
             if self.finished {
                 break;
             }
-            w.step();
-            if !w.failures.is_empty() {
-                mon.record(w.time, &w.failures);
-            }
+            mon.step(w);
             let eps = (self.h0 - (w.walls[3].pos - w.walls[2].pos)) / self.h0;
             // stresses are averaged over each recording interval of strain, so the peak is
             // not a single-cycle oscillation

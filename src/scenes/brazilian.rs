@@ -119,10 +119,7 @@ impl Brazilian {
             if self.finished {
                 break;
             }
-            w.step();
-            if !w.failures.is_empty() {
-                mon.record(w.time, &w.failures);
-            }
+            mon.step(w);
             // the platen force is averaged over each recording window (a few tens of
             // cycles), so the peak is not a single-cycle oscillation
             self.force_sum += 0.5 * (w.walls[0].force + w.walls[1].force);
