@@ -356,6 +356,7 @@ impl World {
     fn contact_pass(&mut self, dt: f64) {
         let p = &self.p;
         let laws = &self.laws;
+        let any_failed = std::sync::atomic::AtomicBool::new(false);
         self.contacts
             .par_iter_mut()
             .with_min_len(512)
@@ -372,8 +373,15 @@ impl World {
                     rj: p.radius[j],
                 };
                 c.evaluate(&s, dt, laws);
+                if c.failed.is_some() {
+                    any_failed.store(true, std::sync::atomic::Ordering::Relaxed);
+                }
             });
         self.failures.clear();
+        // failures are rare: scan for them only in a cycle that had one
+        if !any_failed.into_inner() {
+            return;
+        }
         let failed: Vec<usize> = self
             .contacts
             .par_iter()
@@ -515,7 +523,30 @@ impl World {
         let track = self.track_energy;
         let p = &mut self.p;
         let ref_pos = &self.ref_pos;
-        let res: Vec<(f64, f64)> = p
+        let update = |i: usize, x: &mut Vec2, v: &mut Vec2, w: &mut f64, th: &mut f64| {
+            let f = p.force[i];
+            let m = p.moment[i];
+            let fd = Vec2::new(
+                f.x - alpha * f.x.abs() * sign0(v.x),
+                f.y - alpha * f.y.abs() * sign0(v.y),
+            );
+            let md = m - alpha * m.abs() * sign0(*w);
+            let v_old = *v;
+            let w_old = *w;
+            *v += fd * (dt / p.imass[i]);
+            *w += md * (dt / p.iinertia[i]);
+            *x += *v * dt;
+            *th += *w * dt;
+            let ke = if track {
+                let vm = (v_old + *v) * 0.5;
+                let wm = 0.5 * (w_old + *w);
+                0.5 * p.imass[i] * vm.norm2() + 0.5 * p.iinertia[i] * wm * wm
+            } else {
+                0.0
+            };
+            ((*x - ref_pos[i]).norm2(), ke)
+        };
+        let iter = p
             .pos
             .par_iter_mut()
             .zip(p.vel.par_iter_mut())
@@ -523,38 +554,22 @@ impl World {
             .zip(p.theta.par_iter_mut())
             .enumerate()
             .with_min_len(512)
-            .map(|(i, (((x, v), w), th))| {
-                let f = p.force[i];
-                let m = p.moment[i];
-                let fd = Vec2::new(
-                    f.x - alpha * f.x.abs() * sign0(v.x),
-                    f.y - alpha * f.y.abs() * sign0(v.y),
-                );
-                let md = m - alpha * m.abs() * sign0(*w);
-                let v_old = *v;
-                let w_old = *w;
-                *v += fd * (dt / p.imass[i]);
-                *w += md * (dt / p.iinertia[i]);
-                *x += *v * dt;
-                *th += *w * dt;
-                let ke = if track {
-                    let vm = (v_old + *v) * 0.5;
-                    let wm = 0.5 * (w_old + *w);
-                    0.5 * p.imass[i] * vm.norm2() + 0.5 * p.iinertia[i] * wm * wm
-                } else {
-                    0.0
-                };
-                ((*x - ref_pos[i]).norm2(), ke)
-            })
-            .collect();
-        let mut maxd2 = 0.0f64;
-        let mut ke = 0.0;
-        for (d2, e) in res {
-            maxd2 = maxd2.max(d2);
-            ke += e;
+            .map(|(i, (((x, v), w), th))| update(i, x, v, w, th));
+        if track {
+            // the energy is summed in particle order, so it does not depend on the threads
+            let res: Vec<(f64, f64)> = iter.collect();
+            let mut maxd2 = 0.0f64;
+            let mut ke = 0.0;
+            for (d2, e) in res {
+                maxd2 = maxd2.max(d2);
+                ke += e;
+            }
+            self.kinetic_full = ke;
+            maxd2.sqrt()
+        } else {
+            // max is exact in any order
+            iter.map(|(d2, _)| d2).reduce(|| 0.0, f64::max).sqrt()
         }
-        self.kinetic_full = ke;
-        maxd2.sqrt()
     }
 
     /// Strain energy in all contacts and walls at the last evaluation.
