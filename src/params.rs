@@ -374,41 +374,56 @@ impl Check<'_> {
     }
 }
 
+/// The fields both bond laws share: modulus, stiffness ratio, friction, strengths, bond radius.
+#[allow(clippy::too_many_arguments)]
+fn validate_bond(
+    c: &Check,
+    ec: f64,
+    kr: f64,
+    mu: f64,
+    tensile_strength: f64,
+    cohesion: f64,
+    friction_angle_deg: f64,
+    radius_multiplier: f64,
+) -> Result<()> {
+    c.positive("ec", ec, 1e13)?;
+    c.positive("kr", kr, 100.0)?;
+    c.range("mu", mu, 0.0, 10.0, false)?;
+    c.positive("tensile_strength", tensile_strength, 1e10)?;
+    c.positive("cohesion", cohesion, 1e10)?;
+    c.range("friction_angle_deg", friction_angle_deg, 0.0, 89.0, false)?;
+    c.positive("radius_multiplier", radius_multiplier, 1.0)
+}
+
 impl FlatJointParams {
     fn validate(&self, c: &Check) -> Result<()> {
-        c.positive("ec", self.ec, 1e13)?;
-        c.positive("kr", self.kr, 100.0)?;
-        c.range("mu", self.mu, 0.0, 10.0, false)?;
-        c.positive("tensile_strength", self.tensile_strength, 1e10)?;
-        c.positive("cohesion", self.cohesion, 1e10)?;
-        c.range(
-            "friction_angle_deg",
+        validate_bond(
+            c,
+            self.ec,
+            self.kr,
+            self.mu,
+            self.tensile_strength,
+            self.cohesion,
             self.friction_angle_deg,
-            0.0,
-            89.0,
-            false,
-        )?;
-        c.positive("radius_multiplier", self.radius_multiplier, 1.0)
+            self.radius_multiplier,
+        )
     }
 }
 
 impl ParallelBondParams {
     fn validate(&self, c: &Check) -> Result<()> {
-        c.positive("ec", self.ec, 1e13)?;
-        c.positive("kr", self.kr, 100.0)?;
-        c.range("mu", self.mu, 0.0, 10.0, false)?;
-        c.positive("ecb", self.ecb, 1e13)?;
-        c.positive("krb", self.krb, 100.0)?;
-        c.positive("tensile_strength", self.tensile_strength, 1e10)?;
-        c.positive("cohesion", self.cohesion, 1e10)?;
-        c.range(
-            "friction_angle_deg",
+        validate_bond(
+            c,
+            self.ec,
+            self.kr,
+            self.mu,
+            self.tensile_strength,
+            self.cohesion,
             self.friction_angle_deg,
-            0.0,
-            89.0,
-            false,
+            self.radius_multiplier,
         )?;
-        c.positive("radius_multiplier", self.radius_multiplier, 1.0)
+        c.positive("ecb", self.ecb, 1e13)?;
+        c.positive("krb", self.krb, 100.0)
     }
 }
 

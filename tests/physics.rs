@@ -192,6 +192,14 @@ fn shaken_energy(linear_part: bool, steps: usize) -> Vec<f64> {
     e
 }
 
+/// Mean energy over the first and the last tenth of a run.
+fn first_last_means(e: &[f64]) -> (f64, f64) {
+    let k = e.len() / 10;
+    let first = e[..k].iter().sum::<f64>() / k as f64;
+    let last = e[e.len() - k..].iter().sum::<f64>() / k as f64;
+    (first, last)
+}
+
 /// An undamped bonded assembly without failures conserves kinetic + strain energy within 1 %
 /// over 1e5 steps at the default time-step safety, with no growth (flat joints, parallel bonds,
 /// walls; the kick puts a sixth of the total energy into motion).
@@ -206,9 +214,7 @@ fn undamped_bonded_assembly_conserves_energy() {
         "energy deviates by {:.3} %",
         100.0 * max_dev
     );
-    let k = n / 10;
-    let first: f64 = e[..k].iter().sum::<f64>() / k as f64;
-    let last: f64 = e[n - k..].iter().sum::<f64>() / k as f64;
+    let (first, last) = first_last_means(&e);
     assert!(
         last <= first * (1.0 + 1e-3),
         "energy grows: {first:e} -> {last:e}"
@@ -221,9 +227,7 @@ fn undamped_bonded_assembly_conserves_energy() {
 fn full_model_never_gains_energy() {
     let n = 30_000;
     let e = shaken_energy(true, n);
-    let k = n / 10;
-    let first: f64 = e[..k].iter().sum::<f64>() / k as f64;
-    let last: f64 = e[n - k..].iter().sum::<f64>() / k as f64;
+    let (first, last) = first_last_means(&e);
     assert!(
         last <= first * (1.0 + 1e-4),
         "energy grows: {first:e} -> {last:e}"

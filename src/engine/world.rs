@@ -63,8 +63,6 @@ pub struct World {
     #[serde(skip)]
     ref_pos: Vec<Vec2>,
     #[serde(skip)]
-    ref_radius: Vec<f64>,
-    #[serde(skip)]
     ref_walls: Vec<f64>,
     #[serde(skip)]
     adj_start: Vec<u32>,
@@ -109,7 +107,6 @@ impl World {
             wall_step_fraction: 0.01,
             failures: Vec::new(),
             ref_pos: Vec::new(),
-            ref_radius: Vec::new(),
             ref_walls: Vec::new(),
             adj_start: Vec::new(),
             adj: Vec::new(),
@@ -227,7 +224,6 @@ impl World {
             })
             .collect();
         self.ref_pos = self.p.pos.clone();
-        self.ref_radius = self.p.radius.clone();
         self.ref_walls = self.walls.iter().map(|w| w.pos).collect();
         self.update_time_step();
         self.needs_rebuild = false;
@@ -336,19 +332,14 @@ impl World {
         }
         self.time += dt;
         self.steps += 1;
-        // rebuild criterion: no pair can have closed by more than the skin
-        let maxdr = self
-            .p
-            .radius
-            .iter()
-            .zip(&self.ref_radius)
-            .fold(0.0f64, |m, (a, b)| m.max(a - b));
+        // rebuild criterion: no pair can have closed by more than the skin (radii change only
+        // through callers that `invalidate()`, which rebuilds before the next cycle)
         let maxw = self
             .walls
             .iter()
             .zip(&self.ref_walls)
             .fold(0.0f64, |m, (w, r)| m.max((w.pos - r).abs()));
-        if 2.0 * (maxd + maxdr) > self.skin || maxd + maxdr + maxw > self.skin {
+        if 2.0 * maxd > self.skin || maxd + maxw > self.skin {
             self.needs_rebuild = true;
         }
     }
@@ -472,15 +463,13 @@ impl World {
     /// the other axis when there are two, otherwise the particles' extent.
     pub fn wall_length(&self, k: usize) -> f64 {
         let axis = self.walls[k].axis;
-        let other: Vec<f64> = self
-            .walls
-            .iter()
-            .filter(|w| w.axis != axis)
-            .map(|w| w.pos)
-            .collect();
-        if other.len() >= 2 {
-            let lo = other.iter().cloned().fold(f64::MAX, f64::min);
-            let hi = other.iter().cloned().fold(f64::MIN, f64::max);
+        let (mut n, mut lo, mut hi) = (0, f64::MAX, f64::MIN);
+        for w in self.walls.iter().filter(|w| w.axis != axis) {
+            n += 1;
+            lo = lo.min(w.pos);
+            hi = hi.max(w.pos);
+        }
+        if n >= 2 {
             hi - lo
         } else {
             let (lo, hi) = self.extent(axis == Axis::X);
