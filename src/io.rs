@@ -66,6 +66,39 @@ pub fn write_outputs(dir: &Path, sim: &Simulation, summary: &Summary) -> Result<
                 );
             }
         }
+        SceneState::Hf(h) => {
+            s.push_str("time_s,injection_pressure_pa,injected_volume_m3,stored_volume_m3,drained_volume_m3,hole_volume_m3,cracks_total,cracks_tensile,cracks_shear,cracks_ss,cracks_sh,cracks_hh,ae,sigma_x_pa,sigma_y_pa,domains\n");
+            for p in &h.series {
+                let c = &p.cracks;
+                let _ = writeln!(
+                    s,
+                    "{:e},{:e},{:e},{:e},{:e},{:e},{},{},{},{},{},{},{},{:e},{:e},{}",
+                    p.time_s,
+                    p.injection_pressure_pa,
+                    p.injected_volume_m3,
+                    p.stored_volume_m3,
+                    p.drained_volume_m3,
+                    p.hole_volume_m3,
+                    c.total,
+                    c.tensile,
+                    c.shear,
+                    c.ss,
+                    c.sh,
+                    c.hh,
+                    p.ae,
+                    p.sigma_x_pa,
+                    p.sigma_y_pa,
+                    p.domains
+                );
+            }
+            write(&dir.join("timeseries.csv"), &s)?;
+            let mut a = String::from("window_start_s,window_end_s,ae_count\n");
+            for (k, n) in h.ae.iter().enumerate() {
+                let w = h.cfg.ae_window;
+                let _ = writeln!(a, "{:e},{:e},{}", k as f64 * w, (k + 1) as f64 * w, n);
+            }
+            return write(&dir.join("ae.csv"), &a);
+        }
     }
     write(&dir.join("curve.csv"), &s)
 }

@@ -1,8 +1,10 @@
 //! hbsfrac: a 2D bonded-disk discrete-element model of hydrate-bearing sediments
-//! (Liang et al., Energies 2023, 16, 7502), with the dry calibration scenes.
+//! (Liang et al., Energies 2023, 16, 7502): bonded disks, Cundall's pore-network flow, the
+//! hydraulic-fracturing scene and the dry calibration scenes.
 
 pub mod engine;
 pub mod error;
+pub mod fluid;
 pub mod math;
 pub mod model;
 pub mod params;

@@ -18,7 +18,9 @@ pub const SH_MAX: f64 = 0.75;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum SceneKind {
+    /// Hydraulic fracturing (the main job).
     #[default]
+    Hf,
     Brazilian,
     Biaxial,
 }
@@ -26,6 +28,7 @@ pub enum SceneKind {
 impl SceneKind {
     pub fn name(self) -> &'static str {
         match self {
+            SceneKind::Hf => "hf",
             SceneKind::Brazilian => "brazilian",
             SceneKind::Biaxial => "biaxial",
         }
@@ -36,12 +39,13 @@ impl std::str::FromStr for SceneKind {
     type Err = Error;
     fn from_str(s: &str) -> Result<Self> {
         match s {
+            "hf" => Ok(SceneKind::Hf),
             "brazilian" => Ok(SceneKind::Brazilian),
             "biaxial" => Ok(SceneKind::Biaxial),
             other => Err(Error::param(
                 "scene",
                 other,
-                "one of: brazilian, biaxial (hf arrives with the fluid coupling)",
+                "one of: hf, brazilian, biaxial",
             )),
         }
     }
@@ -330,6 +334,140 @@ impl Default for BiaxialParams {
     }
 }
 
+/// How the pore pressure is advanced over a mechanical step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FluidMethod {
+    /// Backward Euler on the domain pressures, solved by Jacobi-preconditioned conjugate
+    /// gradients: unconditionally stable, one solve per mechanical step.
+    Implicit,
+    /// Forward Euler, sub-cycled inside each mechanical step at `explicit_safety` times the
+    /// network's own stability limit.
+    Explicit,
+}
+
+/// What happens at the box walls.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FarBoundary {
+    /// Domains touching a wall are held at the initial pore pressure p0.
+    Drained,
+    /// Walls are impermeable; wall domains are ordinary domains.
+    NoFlow,
+}
+
+/// Cundall's pore-network flow (SPEC section 2).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FluidParams {
+    /// Permeability of hydrate-free sediment k0 (m^2).
+    pub k0: f64,
+    /// Tokyo-model exponent N in k = k0*(1 - Sh)^N.
+    pub tokyo_exponent: f64,
+    /// One Sh-independent factor on the initial aperture from the a0 formula, fitted so that
+    /// the permeability measured by steady flow matches the target at Sh = 0
+    /// (docs/fluid.md). 1 is the raw formula.
+    pub aperture_factor: f64,
+    /// Dynamic viscosity mu_f (Pa s).
+    pub viscosity: f64,
+    /// Fluid bulk modulus Kf (Pa).
+    pub bulk_modulus: f64,
+    /// Kf scaling, a numerical knob: the network uses Kf*kf_scale. A pressurised pore is a
+    /// spring of stiffness ~Kf*l^2/V on its particles, which sets the mechanical time step;
+    /// scaling Kf down lifts that limit (its effect is measured in docs/performance.md).
+    pub kf_scale: f64,
+    /// Initial (and drained-boundary) pore pressure p0 (Pa).
+    pub p0: f64,
+    /// Normal force at which the aperture of a compressed contact is halved (N per metre);
+    /// 0 means the mean normal contact force of the consolidated sample.
+    pub f0: f64,
+    pub boundary: FarBoundary,
+    pub method: FluidMethod,
+    /// Relative residual at which the implicit solve stops.
+    pub solver_tolerance: f64,
+    /// Sub-step of the explicit method as a fraction of its stability limit.
+    pub explicit_safety: f64,
+    /// An unbonded contact joins the network when its particles touch and leaves it when
+    /// their surface gap exceeds this multiple of a0 (hysteresis, so that a contact that
+    /// flickers at zero overlap does not rebuild the network every step).
+    pub separation_gap: f64,
+    /// Volume floor of a domain: this fraction of a0 times the domain's perimeter.
+    pub volume_floor: f64,
+}
+
+impl Default for FluidParams {
+    fn default() -> Self {
+        FluidParams {
+            k0: 1e-13,
+            tokyo_exponent: 2.5,
+            aperture_factor: 1.0,
+            viscosity: 1e-3,
+            bulk_modulus: 2.2e9,
+            kf_scale: 1.0,
+            p0: 0.0,
+            f0: 0.0,
+            boundary: FarBoundary::Drained,
+            method: FluidMethod::Implicit,
+            solver_tolerance: 1e-10,
+            explicit_safety: 0.5,
+            separation_gap: 1.0,
+            volume_floor: 0.5,
+        }
+    }
+}
+
+/// The hydraulic-fracturing scene (SPEC sections 3 and 4).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct HfParams {
+    pub width: f64,
+    pub height: f64,
+    pub hole_radius: f64,
+    /// In-situ stresses: sigma_x on the walls normal to x, sigma_y on those normal to y (Pa).
+    pub sigma_x: f64,
+    pub sigma_y: f64,
+    /// Injection rate Q (m^3/s per metre of thickness).
+    pub injection_rate: f64,
+    /// AE window (s).
+    pub ae_window: f64,
+    /// Breakdown: the hole pressure has fallen this fraction below its running maximum after
+    /// a crack has formed within `hole_crack_distance` of the hole wall.
+    pub breakdown_drop: f64,
+    pub hole_crack_distance: f64,
+    /// End rule: this long after breakdown ...
+    pub after_breakdown: f64,
+    /// ... or when the fracture extent reaches this fraction of the half-width ...
+    pub extent_fraction: f64,
+    /// ... or at this injection time (s).
+    pub t_max: f64,
+    /// Interval of the time series (s).
+    pub record_interval: f64,
+    /// Density scaling during injection (quasi-static loading; effect measured in
+    /// docs/performance.md).
+    pub density_scaling: bool,
+}
+
+impl Default for HfParams {
+    fn default() -> Self {
+        HfParams {
+            width: 1.0e-2,
+            height: 1.0e-2,
+            hole_radius: 3.0e-4,
+            sigma_x: 1.0e6,
+            sigma_y: 2.5e6,
+            injection_rate: 5e-7,
+            ae_window: 5e-4,
+            breakdown_drop: 0.15,
+            hole_crack_distance: 4.0e-4,
+            after_breakdown: 2.0e-3,
+            extent_fraction: 0.8,
+            t_max: 0.5,
+            record_interval: 1.0e-5,
+            density_scaling: false,
+        }
+    }
+}
+
 /// Everything a run depends on.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
@@ -341,6 +479,48 @@ pub struct Params {
     pub numerics: Numerics,
     pub brazilian: BrazilianParams,
     pub biaxial: BiaxialParams,
+    pub fluid: FluidParams,
+    pub hf: HfParams,
+    /// The preset last applied (recorded for provenance; the knobs themselves are the fields).
+    pub preset: Preset,
+}
+
+/// Accuracy presets: named sets of the numerical knobs (SPEC section 6).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Preset {
+    /// The reference numerics: true fluid bulk modulus, no density scaling while injecting.
+    #[default]
+    Accurate,
+    /// Density scaling while injecting (quasi-static loading); its error is measured in
+    /// docs/performance.md.
+    Fast,
+}
+
+impl std::str::FromStr for Preset {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "accurate" => Ok(Preset::Accurate),
+            "fast" => Ok(Preset::Fast),
+            other => Err(Error::param("preset", other, "one of: accurate, fast")),
+        }
+    }
+}
+
+impl Params {
+    /// Set the numerical knobs of a preset (the physics is untouched).
+    pub fn apply_preset(&mut self, p: Preset) {
+        self.preset = p;
+        match p {
+            Preset::Accurate => {
+                self.hf.density_scaling = false;
+            }
+            Preset::Fast => {
+                self.hf.density_scaling = true;
+            }
+        }
+    }
 }
 
 struct Check<'a> {
@@ -543,6 +723,43 @@ impl Params {
                 "must be an integer in [2, 1e6]",
             ));
         }
+        let f = &self.fluid;
+        let c = Check { prefix: "fluid" };
+        c.positive("k0", f.k0, 1e-6)?;
+        c.range("tokyo_exponent", f.tokyo_exponent, 0.0, 20.0, false)?;
+        c.positive("aperture_factor", f.aperture_factor, 100.0)?;
+        c.positive("viscosity", f.viscosity, 1e6)?;
+        c.positive("bulk_modulus", f.bulk_modulus, 1e12)?;
+        c.range("kf_scale", f.kf_scale, 1e-6, 1.0, false)?;
+        c.range("p0", f.p0, -1e8, 1e8, false)?;
+        c.range("f0", f.f0, 0.0, 1e9, false)?;
+        c.range("solver_tolerance", f.solver_tolerance, 1e-15, 1e-3, false)?;
+        c.positive("explicit_safety", f.explicit_safety, 1.0)?;
+        c.range("separation_gap", f.separation_gap, 0.0, 100.0, false)?;
+        c.positive("volume_floor", f.volume_floor, 100.0)?;
+
+        let h = &self.hf;
+        let c = Check { prefix: "hf" };
+        c.range("width", h.width, 10.0 * rmax, 1.0, false)?;
+        c.range("height", h.height, 10.0 * rmax, 1.0, false)?;
+        let half = 0.5 * h.width.min(h.height);
+        c.range("hole_radius", h.hole_radius, rmax, 0.5 * half, false)?;
+        c.range("sigma_x", h.sigma_x, 1e3, 1e8, false)?;
+        c.range("sigma_y", h.sigma_y, 1e3, 1e8, false)?;
+        c.range("injection_rate", h.injection_rate, 0.0, 1.0, true)?;
+        c.positive("ae_window", h.ae_window, 10.0)?;
+        c.range("breakdown_drop", h.breakdown_drop, 0.0, 0.99, true)?;
+        c.range(
+            "hole_crack_distance",
+            h.hole_crack_distance,
+            0.0,
+            half,
+            false,
+        )?;
+        c.range("after_breakdown", h.after_breakdown, 0.0, 100.0, false)?;
+        c.range("extent_fraction", h.extent_fraction, 0.0, 1.0, true)?;
+        c.positive("t_max", h.t_max, 1e3)?;
+        c.positive("record_interval", h.record_interval, 1.0)?;
         Ok(())
     }
 }

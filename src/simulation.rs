@@ -3,11 +3,12 @@
 
 use crate::engine::World;
 use crate::error::{Error, Result};
+use crate::fluid::FluidStats;
 use crate::math::Vec2;
 use crate::monitor::{CrackCounts, CrackMonitor};
 use crate::params::{Params, SceneKind};
 use crate::sample::{self, cache, Sample};
-use crate::scenes::{Biaxial, Brazilian, SceneState};
+use crate::scenes::{hf::EndReason, Biaxial, Brazilian, Hf, SceneState};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
@@ -81,7 +82,40 @@ pub struct Summary {
     /// sample was still hardening and the "peak" is the largest value reached).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub peak_reached: Option<bool>,
+    /// Hydraulic fracturing results (scene `hf`).
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    pub hf: Option<HfSummary>,
     pub state_hash: String,
+}
+
+/// The results of an `hf` run.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct HfSummary {
+    pub breakdown: bool,
+    /// Maximum injection pressure before breakdown (null without breakdown).
+    pub breakdown_pressure_pa: Option<f64>,
+    /// Injection time of that maximum (s).
+    pub breakdown_time_s: Option<f64>,
+    /// Largest injection pressure of the run (Pa).
+    pub peak_pressure_pa: f64,
+    pub final_pressure_pa: f64,
+    pub injection_time_s: f64,
+    pub end_reason: Option<EndReason>,
+    pub fracture_extent_m: f64,
+    /// Principal axis of the crack positions, degrees from x (null without cracks).
+    pub fracture_orientation_deg: Option<f64>,
+    pub injected_volume_m3: f64,
+    pub stored_volume_m3: f64,
+    pub drained_volume_m3: f64,
+    /// |injected - stored - drained| / injected.
+    pub fluid_balance_error: f64,
+    /// Microcracks per AE window from the start of injection.
+    pub ae_window_s: f64,
+    pub ae_counts: Vec<u64>,
+    pub initial_aperture_m: f64,
+    pub f0_n_per_m: f64,
+    pub domains: usize,
+    pub fluid: FluidStats,
 }
 
 pub struct Simulation {
@@ -123,11 +157,43 @@ impl Simulation {
             let (w, h) = match params.scene {
                 SceneKind::Brazilian => (params.brazilian.diameter, params.brazilian.diameter),
                 SceneKind::Biaxial => (params.biaxial.width, params.biaxial.height),
+                SceneKind::Hf => (params.hf.width, params.hf.height),
             };
-            let key = cache::key(&params, "bonded", w, h, "");
-            let (s, from_cache) = cache::cached(&params, &key, opts.use_cache, || {
-                sample::prepare_bonded(&params, w, h)
-            })?;
+            let bonded = || {
+                let key = cache::key(&params, "bonded", w, h, "");
+                cache::cached(&params, &key, opts.use_cache, || {
+                    sample::prepare_bonded(&params, w, h)
+                })
+            };
+            let (s, from_cache) = if params.scene == SceneKind::Hf {
+                // the hole and the in-situ stresses are part of the prepared sample
+                let hp = &params.hf;
+                let extra = format!(
+                    "hole {:e} sigma_x {:e} sigma_y {:e}",
+                    hp.hole_radius, hp.sigma_x, hp.sigma_y
+                );
+                let key = cache::key(&params, "hf", w, h, &extra);
+                cache::cached(&params, &key, opts.use_cache, || {
+                    let (mut s, _) = bonded()?;
+                    let c = Vec2::new(
+                        0.5 * (s.world.walls[0].pos + s.world.walls[1].pos),
+                        0.5 * (s.world.walls[2].pos + s.world.walls[3].pos),
+                    );
+                    sample::remove_hole(&mut s.world, c, hp.hole_radius);
+                    let steps0 = s.world.steps;
+                    sample::consolidate(
+                        &mut s.world,
+                        &params,
+                        hp.sigma_x,
+                        hp.sigma_y,
+                        &mut s.prep_cracks,
+                    )?;
+                    s.prep_steps += s.world.steps - steps0;
+                    Ok(s)
+                })?
+            } else {
+                bonded()?
+            };
             let info = info_of(&s, from_cache);
             let Sample {
                 mut world,
@@ -141,6 +207,11 @@ impl Simulation {
                 SceneKind::Biaxial => {
                     SceneState::Biaxial(Biaxial::setup(&mut world, &params, &mut prep)?)
                 }
+                SceneKind::Hf => SceneState::Hf(Box::new(Hf::setup(
+                    &mut world,
+                    &params,
+                    info.hydrate_saturation,
+                )?)),
             };
             Ok((world, scene, info, prep))
         })?;
@@ -174,7 +245,7 @@ impl Simulation {
             monitor,
             ..
         } = self;
-        let done = pool.install(|| scene.advance(world, monitor, n));
+        let done = pool.install(|| scene.advance(world, monitor, n))?;
         self.wall_time += t0.elapsed().as_secs_f64();
         self.debris += self
             .world
@@ -190,7 +261,7 @@ impl Simulation {
     /// Run to the scene's end rule, calling `progress` with the fraction done.
     pub fn run(&mut self, mut progress: impl FnMut(f64)) -> Result<Summary> {
         while !self.advance(500)? {
-            progress(self.scene.progress());
+            progress(self.scene.progress(&self.world));
         }
         progress(1.0);
         Ok(self.summary())
@@ -232,6 +303,7 @@ impl Simulation {
             peak_deviatoric_stress_pa: None,
             axial_strain_at_peak: None,
             peak_reached: None,
+            hf: None,
             state_hash: format!("{:016x}", self.state_hash()),
         };
         match &self.scene {
@@ -243,6 +315,30 @@ impl Simulation {
                 s.peak_deviatoric_stress_pa = Some(b.peak_q);
                 s.axial_strain_at_peak = Some(b.peak_strain);
                 s.peak_reached = Some(b.peak_reached());
+            }
+            SceneState::Hf(h) => {
+                let f = &h.fluid;
+                s.hf = Some(HfSummary {
+                    breakdown: h.breakdown,
+                    breakdown_pressure_pa: h.breakdown_pressure,
+                    breakdown_time_s: h.breakdown_time,
+                    peak_pressure_pa: h.peak_pressure,
+                    final_pressure_pa: f.hole_pressure(),
+                    injection_time_s: h.time(&self.world),
+                    end_reason: h.end_reason,
+                    fracture_extent_m: h.extent,
+                    fracture_orientation_deg: Hf::orientation_deg(&self.monitor.records, h.centre),
+                    injected_volume_m3: f.injected,
+                    stored_volume_m3: f.stored(),
+                    drained_volume_m3: f.drained,
+                    fluid_balance_error: f.balance_error(),
+                    ae_window_s: h.cfg.ae_window,
+                    ae_counts: h.ae.clone(),
+                    initial_aperture_m: f.a0,
+                    f0_n_per_m: f.f0,
+                    domains: f.dom.len(),
+                    fluid: f.stats.clone(),
+                });
             }
         }
         s

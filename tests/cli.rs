@@ -120,7 +120,10 @@ fn bad_input_is_refused_with_field_and_range() {
         &["run", "--dt-safety", "1.5"],
         &["numerics.dt_safety", "1e0"],
     );
-    refused(&["run", "--scene", "hf2"], &["scene", "brazilian, biaxial"]);
+    refused(
+        &["run", "--scene", "hf2"],
+        &["scene", "hf, brazilian, biaxial"],
+    );
     refused(
         &["run", "--set", "material.flat_joint.tensil_strength=3e6"],
         &["tensil_strength", "unknown key"],

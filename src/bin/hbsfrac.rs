@@ -31,9 +31,27 @@ enum Cmd {
 
 #[derive(Args, Clone, Default)]
 struct ParamArgs {
-    /// Scene: brazilian or biaxial.
+    /// Scene: hf (hydraulic fracturing, the default), brazilian or biaxial.
     #[arg(long)]
     scene: Option<String>,
+    /// Accuracy preset: accurate (the default) or fast (see docs/performance.md).
+    #[arg(long)]
+    preset: Option<String>,
+    /// hf: in-situ stress on the walls normal to x (Pa).
+    #[arg(long)]
+    sigma_x: Option<f64>,
+    /// hf: in-situ stress on the walls normal to y (Pa).
+    #[arg(long)]
+    sigma_y: Option<f64>,
+    /// hf: injection rate (m^3/s per metre of thickness).
+    #[arg(long)]
+    rate: Option<f64>,
+    /// hf: radius of the injection hole (m).
+    #[arg(long)]
+    hole_radius: Option<f64>,
+    /// hf: longest injection time (s).
+    #[arg(long)]
+    t_max: Option<f64>,
     /// Hydrate saturation Sh.
     #[arg(long)]
     sh: Option<f64>,
@@ -54,7 +72,7 @@ struct ParamArgs {
     /// Brazilian platen velocity (m/s).
     #[arg(long)]
     platen_velocity: Option<f64>,
-    /// Biaxial sample width and height (m).
+    /// Sample width and height (m) of the hf or biaxial scene.
     #[arg(long)]
     width: Option<f64>,
     #[arg(long)]
@@ -171,6 +189,24 @@ fn resolve(a: &ParamArgs) -> Result<Params, Error> {
     if let Some(s) = &a.scene {
         p.scene = s.parse::<SceneKind>()?;
     }
+    if let Some(s) = &a.preset {
+        p.apply_preset(s.parse::<hbsfrac::params::Preset>()?);
+    }
+    if let Some(v) = a.sigma_x {
+        p.hf.sigma_x = v;
+    }
+    if let Some(v) = a.sigma_y {
+        p.hf.sigma_y = v;
+    }
+    if let Some(v) = a.rate {
+        p.hf.injection_rate = v;
+    }
+    if let Some(v) = a.hole_radius {
+        p.hf.hole_radius = v;
+    }
+    if let Some(v) = a.t_max {
+        p.hf.t_max = v;
+    }
     if let Some(v) = a.sh {
         p.sample.hydrate_saturation = v;
     }
@@ -186,6 +222,7 @@ fn resolve(a: &ParamArgs) -> Result<Params, Error> {
     if let Some(v) = a.density_scaling {
         p.brazilian.density_scaling = v;
         p.biaxial.density_scaling = v;
+        p.hf.density_scaling = v;
     }
     if let Some(v) = a.diameter {
         p.brazilian.diameter = v;
@@ -195,9 +232,11 @@ fn resolve(a: &ParamArgs) -> Result<Params, Error> {
     }
     if let Some(v) = a.width {
         p.biaxial.width = v;
+        p.hf.width = v;
     }
     if let Some(v) = a.height {
         p.biaxial.height = v;
+        p.hf.height = v;
     }
     if let Some(v) = a.confining {
         p.biaxial.confining_stress = v;

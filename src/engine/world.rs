@@ -80,6 +80,11 @@ pub struct World {
     /// Number of neighbour-list rebuilds (a performance counter).
     #[serde(skip)]
     pub rebuilds: u64,
+    /// Extra translational stiffness per particle from stages outside the engine (the fluid:
+    /// a pressurised domain acts as a spring on the particles bounding it). Used by the time
+    /// step when its length matches the particle count.
+    #[serde(skip)]
+    pub extra_stiffness: Vec<f64>,
 }
 
 fn yes() -> bool {
@@ -115,6 +120,7 @@ impl World {
             track_energy: false,
             kinetic_full: 0.0,
             rebuilds: 0,
+            extra_stiffness: Vec::new(),
         };
         w.p.ensure_buffers();
         w.rebuild();
@@ -138,6 +144,7 @@ impl World {
     /// Remove particles (and their contacts).
     pub fn remove_particles(&mut self, keep: &[bool]) {
         let map = self.p.retain(keep);
+        self.extra_stiffness.clear();
         self.contacts
             .retain(|c| keep[c.i as usize] && keep[c.j as usize]);
         for c in &mut self.contacts {
@@ -238,6 +245,11 @@ impl World {
                 wall_k[i as usize] += kw;
             }
         }
+        if self.extra_stiffness.len() == wall_k.len() {
+            for (k, e) in wall_k.iter_mut().zip(&self.extra_stiffness) {
+                *k += e;
+            }
+        }
         (0..self.p.len())
             .into_par_iter()
             .with_min_len(512)
@@ -314,6 +326,25 @@ impl World {
     pub fn set_density_scaling(&mut self, on: bool) {
         self.density_scaling = on;
         self.update_time_step();
+    }
+
+    /// Do a pending neighbour rebuild now (so that `dt` is the one the next cycle uses; a
+    /// stage that runs before the cycle, such as the fluid, calls this first).
+    pub fn prepare(&mut self) {
+        if self.needs_rebuild {
+            self.rebuild();
+        }
+    }
+
+    /// Recompute the contact outputs (forces) at the current positions without advancing the
+    /// state: a contact pass with a zero increment. Outputs are not serialised, so a state
+    /// loaded from disk needs this before anything reads contact forces.
+    pub fn refresh_contact_forces(&mut self) {
+        self.prepare();
+        self.contact_pass(0.0);
+        self.failures.clear();
+        self.gather();
+        self.wall_pass();
     }
 
     /// One cycle of length `self.dt`.
@@ -435,7 +466,7 @@ impl World {
     fn wall_pass(&mut self) {
         let kw = 2.0 * self.laws.wall_ec;
         for (w, near) in self.walls.iter_mut().zip(&self.wall_near) {
-            w.force = 0.0;
+            w.force = w.ext_force;
             w.stiffness = 0.0;
             w.contacts = 0;
             for &i in near {
@@ -457,6 +488,12 @@ impl World {
                 }
             }
         }
+    }
+
+    /// Particles within the skin of wall `k` (the candidates for wall contact), as of the last
+    /// neighbour rebuild.
+    pub fn wall_candidates(&self, k: usize) -> &[u32] {
+        &self.wall_near[k]
     }
 
     /// The length over which a wall's force is spread: the distance between the two walls of

@@ -24,6 +24,10 @@ pub struct Wall {
     pub stiffness: f64,
     #[serde(skip)]
     pub contacts: u32,
+    /// Force on the wall from outside the contact pass (fluid pressure), N per metre, along
+    /// the same sign as `force` (pushing the wall away from the particles).
+    #[serde(skip)]
+    pub ext_force: f64,
     /// Servo target stress (Pa), when servo-controlled.
     pub servo: Option<f64>,
 }
@@ -38,6 +42,7 @@ impl Wall {
             force: 0.0,
             stiffness: 0.0,
             contacts: 0,
+            ext_force: 0.0,
             servo: None,
         }
     }

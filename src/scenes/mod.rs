@@ -3,9 +3,11 @@
 
 pub mod biaxial;
 pub mod brazilian;
+pub mod hf;
 
 pub use biaxial::Biaxial;
 pub use brazilian::Brazilian;
+pub use hf::Hf;
 
 use crate::engine::World;
 use crate::monitor::CrackMonitor;
@@ -15,28 +17,37 @@ use crate::monitor::CrackMonitor;
 pub enum SceneState {
     Brazilian(Brazilian),
     Biaxial(Biaxial),
+    Hf(Box<Hf>),
 }
 
 impl SceneState {
     /// Advance by up to `n` cycles; cracks go to `mon`. Returns true when the scene's end
     /// rule is met.
-    pub fn advance(&mut self, w: &mut World, mon: &mut CrackMonitor, n: u64) -> bool {
+    pub fn advance(
+        &mut self,
+        w: &mut World,
+        mon: &mut CrackMonitor,
+        n: u64,
+    ) -> crate::error::Result<bool> {
         match self {
-            SceneState::Brazilian(s) => s.advance(w, mon, n),
-            SceneState::Biaxial(s) => s.advance(w, mon, n),
+            SceneState::Brazilian(s) => Ok(s.advance(w, mon, n)),
+            SceneState::Biaxial(s) => Ok(s.advance(w, mon, n)),
+            SceneState::Hf(s) => s.advance(w, mon, n),
         }
     }
     /// Fraction of the scene done, by its end rule (for progress bars).
-    pub fn progress(&self) -> f64 {
+    pub fn progress(&self, w: &World) -> f64 {
         match self {
             SceneState::Brazilian(s) => s.progress(),
             SceneState::Biaxial(s) => s.progress(),
+            SceneState::Hf(s) => s.progress(w),
         }
     }
     pub fn finished(&self) -> bool {
         match self {
             SceneState::Brazilian(s) => s.finished,
             SceneState::Biaxial(s) => s.finished,
+            SceneState::Hf(s) => s.finished,
         }
     }
 }

@@ -1,0 +1,679 @@
+//! Cundall's pore-network flow, fully coupled to the particles (SPEC section 2).
+//!
+//! The stage is plugged in by the scene, not by the engine: before each mechanical cycle the
+//! scene calls [`Fluid::step`], which (1) rebuilds the network when the set of bounding
+//! contacts changed, moving fluid contents from the old domains to the new ones without loss,
+//! (2) recomputes the domain volumes at the current positions, (3) advances the pressures over
+//! the mechanical step with the chosen method, and (4) writes the pressure forces into the
+//! particles' external forces and the walls' external loads, and the fluid's stiffness into
+//! the engine's time-step estimate.
+
+pub mod network;
+pub mod solver;
+
+use crate::engine::World;
+use crate::error::{Error, Result};
+use crate::math::Vec2;
+use crate::model::Axis;
+use crate::params::{FarBoundary, FluidMethod, FluidParams};
+use network::{EdgeSet, Geometry, Topology, Vert};
+use serde::{Deserialize, Serialize};
+use solver::{Domains, Pipe, Workspace};
+
+/// Largest number of conjugate-gradient iterations of one implicit solve.
+pub const MAX_CG_ITERATIONS: u32 = 20_000;
+
+/// Counters of the fluid stage (for summaries and the performance doc).
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct FluidStats {
+    pub network_rebuilds: u64,
+    pub solves: u64,
+    /// Total CG iterations (implicit) or sub-steps (explicit).
+    pub iterations: u64,
+    pub max_iterations: u32,
+    /// Smallest explicit stability limit seen (s).
+    pub min_explicit_limit_s: f64,
+    /// Domains whose volume was raised to the floor at the last step.
+    pub floored_domains: usize,
+    /// Cluster loops that no domain encloses (dropped from the network), at the last rebuild.
+    pub orphan_loops: u32,
+}
+
+/// The fluid stage.
+#[derive(Clone, Serialize, Deserialize)]
+pub struct Fluid {
+    pub params: FluidParams,
+    /// Initial hydraulic aperture a0 (m) and the aperture-halving normal force F0 (N/m).
+    pub a0: f64,
+    pub f0: f64,
+    pub hole_centre: Option<Vec2>,
+    /// Injection rate into the hole domain (m^3/s per metre).
+    pub rate: f64,
+    /// Cumulative injected and drained volumes (m^3 per metre).
+    pub injected: f64,
+    pub drained: f64,
+    /// Sum over non-drained domains of the reference contents created minus removed since the
+    /// start: stored = sum(excess) + r_delta.
+    r_delta: f64,
+    /// The network's contacts (planar), and the candidates they were made from.
+    pub edges: EdgeSet,
+    candidates: EdgeSet,
+    reference: Vec<f64>,
+    excess: Vec<f64>,
+    pub stats: FluidStats,
+    #[serde(skip)]
+    pub topo: Topology,
+    #[serde(skip)]
+    pub geom: Geometry,
+    #[serde(skip)]
+    pub dom: Domains,
+    #[serde(skip)]
+    ws: Workspace,
+    #[serde(skip)]
+    pipes: Vec<Pipe>,
+    #[serde(skip)]
+    contact_idx: Vec<u32>,
+    #[serde(skip)]
+    contact_epoch: u64,
+    #[serde(skip)]
+    entry_domain: Vec<u32>,
+}
+
+/// Aperture of a contact: compressed `a0*F0/(Fn + F0)`, open (non-negative surface gap g)
+/// `a0 + g`. The law follows the contact's geometry, not its bond.
+#[inline]
+pub fn aperture(a0: f64, f0: f64, gap: f64, fn_compressive: f64) -> f64 {
+    if gap >= 0.0 {
+        a0 + gap
+    } else {
+        a0 * f0 / (fn_compressive.max(0.0) + f0)
+    }
+}
+
+/// Pipe length Lp = 4*r1*r2/(r1 + r2); a wall contact is the limit r2 -> infinity, 4*r1.
+#[inline]
+pub fn pipe_length(r1: f64, r2: Option<f64>) -> f64 {
+    match r2 {
+        Some(r2) => 4.0 * r1 * r2 / (r1 + r2),
+        None => 4.0 * r1,
+    }
+}
+
+/// Poiseuille conductance of a pipe: q = C*(pA - pB) with C = a^3/(12*mu*Lp).
+#[inline]
+pub fn conductance(a: f64, mu: f64, lp: f64) -> f64 {
+    a * a * a / (12.0 * mu * lp)
+}
+
+/// The initial aperture from the Tokyo-model permeability (SPEC section 2):
+/// `a0 = [12*pi*k0*(1 - Sh)^N * sum r^2 / sum Lp]^(1/3)`.
+pub fn initial_aperture(k0: f64, sh: f64, n: f64, sum_r2: f64, sum_lp: f64) -> f64 {
+    libm::cbrt(12.0 * std::f64::consts::PI * k0 * libm::pow(1.0 - sh, n) * sum_r2 / sum_lp)
+}
+
+impl Fluid {
+    /// Build the network on the current state of `w` (all domains at p0) with the hole
+    /// (if any) fed at `rate`. `sh` is the sample's hydrate saturation (for a0).
+    pub fn new(
+        w: &World,
+        params: &FluidParams,
+        sh: f64,
+        hole_centre: Option<Vec2>,
+        rate: f64,
+    ) -> Result<Self> {
+        let candidates = network::select_edges(w, &EdgeSet::default(), 0.0);
+        let edges = network::planarize(w, &candidates);
+        let topo = network::trace(w, &edges, hole_centre);
+        if topo.domains() == 0 {
+            return Err(Error::NotConverged {
+                stage: "pore network".into(),
+                what: "the contact graph encloses no domain".into(),
+            });
+        }
+        if hole_centre.is_some() && topo.hole.is_none() {
+            return Err(Error::NotConverged {
+                stage: "pore network".into(),
+                what: "no domain encloses the injection hole (is the hole ring closed?)".into(),
+            });
+        }
+        let sum_r2: f64 = w.p.radius.iter().map(|r| r * r).sum();
+        let sum_lp: f64 = topo
+            .pipes
+            .iter()
+            .filter(|p| p.j != u32::MAX)
+            .map(|p| pipe_length(w.p.radius[p.i as usize], Some(w.p.radius[p.j as usize])))
+            .sum();
+        let a0 = params.aperture_factor
+            * initial_aperture(params.k0, sh, params.tokyo_exponent, sum_r2, sum_lp);
+        let f0 = if params.f0 > 0.0 {
+            params.f0
+        } else {
+            mean_normal_force(w)
+        };
+        if !(a0.is_finite() && a0 > 0.0 && f0.is_finite() && f0 > 0.0) {
+            return Err(Error::NotConverged {
+                stage: "pore network".into(),
+                what: format!("initial aperture a0 = {a0:e} or F0 = {f0:e} is not positive"),
+            });
+        }
+        let mut f = Fluid {
+            params: params.clone(),
+            a0,
+            f0,
+            hole_centre,
+            rate,
+            injected: 0.0,
+            drained: 0.0,
+            r_delta: 0.0,
+            edges,
+            candidates,
+            reference: Vec::new(),
+            excess: Vec::new(),
+            stats: FluidStats {
+                min_explicit_limit_s: f64::INFINITY,
+                ..Default::default()
+            },
+            topo,
+            geom: Geometry::default(),
+            dom: Domains::default(),
+            ws: Workspace::default(),
+            pipes: Vec::new(),
+            contact_idx: Vec::new(),
+            contact_epoch: u64::MAX,
+            entry_domain: Vec::new(),
+        };
+        f.after_trace(w);
+        let nd = f.topo.domains();
+        f.dom.reference = f.geom.volume.clone();
+        f.dom.excess = vec![0.0; nd];
+        f.dom.update_pressures(f.params.p0, f.kf());
+        Ok(f)
+    }
+
+    /// The bulk modulus the network uses: Kf * kf_scale.
+    pub fn kf(&self) -> f64 {
+        self.params.bulk_modulus * self.params.kf_scale
+    }
+
+    fn floor(&self) -> f64 {
+        self.params.volume_floor * self.a0
+    }
+
+    /// Geometry, flags and per-entry tables of a freshly traced topology.
+    fn after_trace(&mut self, w: &World) {
+        let nd = self.topo.domains();
+        network::geometry(w, &self.topo, self.floor(), &mut self.geom);
+        self.dom.volume = self.geom.volume.clone();
+        self.dom.drained = self
+            .topo
+            .at_wall
+            .iter()
+            .map(|&a| a && self.params.boundary == FarBoundary::Drained)
+            .collect();
+        self.dom.source = vec![0.0; nd];
+        if let Some(h) = self.topo.hole {
+            self.dom.source[h as usize] = self.rate;
+        }
+        self.dom.pressure.resize(nd, self.params.p0);
+        self.entry_domain.clear();
+        for d in 0..nd {
+            let n = self.topo.start[d + 1] - self.topo.start[d];
+            self.entry_domain
+                .extend(std::iter::repeat_n(d as u32, n as usize));
+        }
+        self.contact_epoch = u64::MAX;
+        self.stats.orphan_loops = self.topo.orphan_loops;
+    }
+
+    /// Fluid stored in the non-drained domains since the start (m^3 per metre).
+    pub fn stored(&self) -> f64 {
+        let mut s = 0.0;
+        for d in 0..self.dom.len() {
+            if !self.dom.drained[d] {
+                s += self.dom.excess[d];
+            }
+        }
+        s + self.r_delta
+    }
+
+    /// |injected - stored - drained| relative to the injected volume (absolute if nothing was
+    /// injected).
+    pub fn balance_error(&self) -> f64 {
+        let e = (self.injected - self.stored() - self.drained).abs();
+        if self.injected > 0.0 {
+            e / self.injected
+        } else {
+            e
+        }
+    }
+
+    /// Pressure of the hole domain (the injection pressure), or p0 without a hole.
+    pub fn hole_pressure(&self) -> f64 {
+        match self.topo.hole {
+            Some(h) => self.dom.pressure[h as usize],
+            None => self.params.p0,
+        }
+    }
+
+    /// Volume of the hole domain (m^3 per metre).
+    pub fn hole_volume(&self) -> f64 {
+        match self.topo.hole {
+            Some(h) => self.dom.volume[h as usize],
+            None => 0.0,
+        }
+    }
+
+    /// Rebuild the network on a given edge set and move the contents across: contents of
+    /// merged domains add up, a split domain's content is shared by volume, so fluid is
+    /// conserved (what crosses to or from the drained boundary is booked as drained).
+    pub fn rebuild_with(&mut self, w: &World, edges: EdgeSet) {
+        let old_topo = std::mem::take(&mut self.topo);
+        let old = std::mem::take(&mut self.dom);
+        self.topo = network::trace(w, &edges, self.hole_centre);
+        self.edges = edges;
+        self.after_trace(w);
+        self.stats.network_rebuilds += 1;
+        let (no, nn) = (old.len(), self.topo.domains());
+        // union-find over old domains [0, no) and new domains [no, no + nn)
+        let mut parent: Vec<u32> = (0..(no + nn) as u32).collect();
+        fn root(p: &mut [u32], mut x: u32) -> u32 {
+            while p[x as usize] != x {
+                p[x as usize] = p[p[x as usize] as usize];
+                x = p[x as usize];
+            }
+            x
+        }
+        fn unite(p: &mut [u32], a: u32, b: u32) {
+            let (ra, rb) = (root(p, a), root(p, b));
+            if ra != rb {
+                let (lo, hi) = if ra < rb { (ra, rb) } else { (rb, ra) };
+                p[hi as usize] = lo;
+            }
+        }
+        let mut has_old = vec![false; nn];
+        for &(u, v, dn) in &self.topo.half_edges {
+            if let Ok(k) = old_topo
+                .half_edges
+                .binary_search_by(|e| (e.0, e.1).cmp(&(u, v)))
+            {
+                let dold = old_topo.half_edges[k].2;
+                unite(&mut parent, dold, no as u32 + dn);
+                has_old[dn as usize] = true;
+            }
+        }
+        // new domains made only of new edges join a neighbour across a pipe
+        for _ in 0..4 {
+            let mut changed = false;
+            for p in &self.topo.pipes {
+                let (a, b) = (p.a as usize, p.b as usize);
+                if has_old[a] != has_old[b] {
+                    unite(&mut parent, no as u32 + p.a, no as u32 + p.b);
+                    has_old[a] = true;
+                    has_old[b] = true;
+                    changed = true;
+                }
+            }
+            if !changed {
+                break;
+            }
+        }
+        // clusters, in order of their smallest member
+        let mut members: Vec<(u32, u32)> = (0..(no + nn) as u32)
+            .map(|x| (root(&mut parent, x), x))
+            .collect();
+        members.sort_unstable();
+        let mut reference = vec![0.0; nn];
+        let mut excess = vec![0.0; nn];
+        let mut k = 0;
+        while k < members.len() {
+            let r = members[k].0;
+            let mut e = k;
+            while e < members.len() && members[e].0 == r {
+                e += 1;
+            }
+            let olds: Vec<usize> = members[k..e]
+                .iter()
+                .filter(|m| (m.1 as usize) < no)
+                .map(|m| m.1 as usize)
+                .collect();
+            let news: Vec<usize> = members[k..e]
+                .iter()
+                .filter(|m| (m.1 as usize) >= no)
+                .map(|m| m.1 as usize - no)
+                .collect();
+            k = e;
+            if news.is_empty() {
+                // old domains that vanished entirely (cluster loops dropped): their fluid
+                // leaves the network; count it as drained so the balance still closes
+                for &o in &olds {
+                    if !old.drained[o] {
+                        self.drained += old.excess[o] + old.reference[o];
+                        self.r_delta -= old.reference[o];
+                    }
+                }
+                continue;
+            }
+            let drained_any =
+                olds.iter().any(|&o| old.drained[o]) || news.iter().any(|&n| self.dom.drained[n]);
+            if olds.len() == 1
+                && news.len() == 1
+                && old.drained[olds[0]] == self.dom.drained[news[0]]
+            {
+                // unchanged domain: keep its content as it is
+                reference[news[0]] = old.reference[olds[0]];
+                excess[news[0]] = old.excess[olds[0]];
+                continue;
+            }
+            let (mut r_old, mut e_old, mut v_old) = (0.0, 0.0, 0.0);
+            for &o in olds.iter().filter(|&&o| !old.drained[o]) {
+                r_old += old.reference[o];
+                e_old += old.excess[o];
+                v_old += old.volume[o];
+            }
+            let nd_news: Vec<usize> = news
+                .iter()
+                .copied()
+                .filter(|&n| !self.dom.drained[n])
+                .collect();
+            let v_new: f64 = nd_news.iter().map(|&n| self.dom.volume[n]).sum();
+            // content ratio minus one: (M/V - 1)
+            let ratio_m1 = if drained_any || olds.is_empty() {
+                if v_old > 0.0 {
+                    (e_old + (r_old - v_old)) / v_old
+                } else {
+                    0.0
+                }
+            } else if v_new > 0.0 {
+                (e_old + (r_old - v_new)) / v_new
+            } else {
+                0.0
+            };
+            let (mut r_new, mut e_new) = (0.0, 0.0);
+            for &n in &nd_news {
+                let v = self.dom.volume[n];
+                reference[n] = v;
+                excess[n] = v * ratio_m1;
+                r_new += v;
+                e_new += excess[n];
+            }
+            self.r_delta += r_new - r_old;
+            // what the non-drained domains lost (or gained) went to (or came from) the drain;
+            // without a drained member this is round-off only, and is booked the same way
+            self.drained += (e_old - e_new) + (r_old - r_new);
+        }
+        self.dom.reference = reference;
+        self.dom.excess = excess;
+        self.dom.update_pressures(self.params.p0, self.kf());
+    }
+
+    fn refresh_contact_index(&mut self, w: &World) {
+        if self.contact_epoch == w.rebuilds && self.contact_idx.len() == self.topo.pipes.len() {
+            return;
+        }
+        self.contact_idx = self
+            .topo
+            .pipes
+            .iter()
+            .map(|p| {
+                if p.j == u32::MAX {
+                    u32::MAX
+                } else {
+                    w.contacts
+                        .binary_search_by(|c| (c.i, c.j).cmp(&(p.i, p.j)))
+                        .map(|k| k as u32)
+                        .unwrap_or(u32::MAX)
+                }
+            })
+            .collect();
+        self.contact_epoch = w.rebuilds;
+    }
+
+    /// Conductances of the pipes at the current state.
+    fn conductances(&mut self, w: &World) {
+        let mu = self.params.viscosity;
+        let kw = 2.0 * w.laws.wall_ec;
+        self.pipes.clear();
+        for (k, p) in self.topo.pipes.iter().enumerate() {
+            let i = p.i as usize;
+            let ri = w.p.radius[i];
+            let (gap, fnc, lp) = if p.j == u32::MAX {
+                let wall = &w.walls[p.wall as usize];
+                let c = match wall.axis {
+                    Axis::X => w.p.pos[i].x,
+                    Axis::Y => w.p.pos[i].y,
+                };
+                let ov = wall.overlap(c, ri);
+                (-ov, kw * ov.max(0.0), pipe_length(ri, None))
+            } else {
+                let j = p.j as usize;
+                let rj = w.p.radius[j];
+                let gap = (w.p.pos[j] - w.p.pos[i]).norm() - ri - rj;
+                let ci = self.contact_idx[k];
+                let fnc = if ci == u32::MAX {
+                    0.0
+                } else {
+                    let c = &w.contacts[ci as usize];
+                    c.fn_ - c.fbn
+                };
+                (gap, fnc, pipe_length(ri, Some(rj)))
+            };
+            let a = aperture(self.a0, self.f0, gap, fnc);
+            self.pipes.push(Pipe {
+                a: p.a,
+                b: p.b,
+                c: conductance(a, mu, lp),
+            });
+        }
+    }
+
+    /// Advance the fluid over the coming mechanical step `dt` and load the particles.
+    pub fn step(&mut self, w: &mut World, dt: f64) -> Result<()> {
+        let gap_off = self.params.separation_gap * self.a0;
+        let cand = network::select_edges(w, &self.candidates, gap_off);
+        let mut rebuilt = false;
+        if cand != self.candidates {
+            let edges = network::planarize(w, &cand);
+            self.candidates = cand;
+            if edges != self.edges {
+                self.rebuild_with(w, edges);
+                rebuilt = true;
+            }
+        }
+        if !rebuilt {
+            network::geometry(w, &self.topo, self.floor(), &mut self.geom);
+            self.dom.volume.clone_from(&self.geom.volume);
+        }
+        self.refresh_contact_index(w);
+        self.conductances(w);
+        let (p0, kf) = (self.params.p0, self.kf());
+        let (dr, st) = match self.params.method {
+            FluidMethod::Implicit => solver::step_implicit(
+                &mut self.dom,
+                &self.pipes,
+                dt,
+                p0,
+                kf,
+                self.params.solver_tolerance,
+                MAX_CG_ITERATIONS,
+                self.stats.network_rebuilds,
+                &mut self.ws,
+            )?,
+            FluidMethod::Explicit => solver::step_explicit(
+                &mut self.dom,
+                &self.pipes,
+                dt,
+                p0,
+                kf,
+                self.params.explicit_safety,
+                &mut self.ws,
+            ),
+        };
+        self.drained += dr;
+        if self.topo.hole.is_some() {
+            self.injected += self.rate * dt;
+        }
+        self.stats.solves += 1;
+        self.stats.iterations += st.iterations as u64;
+        self.stats.max_iterations = self.stats.max_iterations.max(st.iterations);
+        self.stats.min_explicit_limit_s = self.stats.min_explicit_limit_s.min(st.dt_stable);
+        self.stats.floored_domains = self
+            .geom
+            .raw_volume
+            .iter()
+            .zip(&self.geom.volume)
+            .filter(|(r, v)| r < v)
+            .count();
+        if self.dom.pressure.iter().any(|p| !p.is_finite()) {
+            return Err(Error::Unstable {
+                time: w.time,
+                step: w.steps,
+                what: "a pore pressure is not finite".into(),
+            });
+        }
+        self.load(w);
+        if rebuilt {
+            w.update_time_step();
+        }
+        Ok(())
+    }
+
+    /// Write the pressure forces and the fluid stiffness into the world.
+    #[allow(clippy::needless_range_loop)]
+    pub fn load(&self, w: &mut World) {
+        let n = w.p.len();
+        let kf = self.kf();
+        let t = &self.topo;
+        let g = &self.geom;
+        let mut stiff = vec![0.0; n];
+        for i in 0..n {
+            let mut f = Vec2::ZERO;
+            let mut k = 0.0;
+            if i + 1 < t.part_start.len() {
+                for &e in &t.part_entries[t.part_start[i] as usize..t.part_start[i + 1] as usize] {
+                    let d = self.entry_domain[e as usize] as usize;
+                    let c = g.chord[e as usize];
+                    let p = self.dom.pressure[d];
+                    f += Vec2::new(c.y, -c.x) * p;
+                    if !self.dom.drained[d] {
+                        k += kf * c.norm2() / self.dom.volume[d];
+                    }
+                }
+            }
+            w.p.ext_force[i] = f;
+            stiff[i] = k;
+        }
+        w.extra_stiffness = stiff;
+        for wall in w.walls.iter_mut() {
+            wall.ext_force = 0.0;
+        }
+        if w.walls.len() == 4 {
+            for d in 0..self.dom.len() {
+                let p = self.dom.pressure[d];
+                for k in 0..4 {
+                    w.walls[k].ext_force += p * g.wall_len[d][k];
+                }
+            }
+        }
+    }
+
+    /// Remove the fluid's loads from the world (when the stage is unplugged).
+    pub fn unload(w: &mut World) {
+        for f in w.p.ext_force.iter_mut() {
+            *f = Vec2::ZERO;
+        }
+        for wall in w.walls.iter_mut() {
+            wall.ext_force = 0.0;
+        }
+        w.extra_stiffness.clear();
+    }
+
+    /// Steady-state permeability across x (m^2): the domains at the left wall held at `dp`,
+    /// those at the right wall at 0, top and bottom impermeable. Darcy in 2D with unit
+    /// thickness: q = (k/mu) * dp/L * H.
+    pub fn permeability_x(&mut self, w: &World, dp: f64) -> Result<f64> {
+        self.refresh_contact_index(w);
+        self.conductances(w);
+        let nd = self.dom.len();
+        let mut left = vec![false; nd];
+        let mut right = vec![false; nd];
+        for d in 0..nd {
+            for e in self.topo.entries_of(d) {
+                if let Vert::Wall(k, _) = e.v {
+                    if k == 0 {
+                        left[d] = true;
+                    } else if k == 1 {
+                        right[d] = true;
+                    }
+                }
+                if let Vert::Corner(a, _) = e.v {
+                    if a == 0 {
+                        left[d] = true;
+                    } else {
+                        right[d] = true;
+                    }
+                }
+            }
+        }
+        let fixed: Vec<Option<f64>> = (0..nd)
+            .map(|d| {
+                if left[d] {
+                    Some(dp)
+                } else if right[d] {
+                    Some(0.0)
+                } else {
+                    None
+                }
+            })
+            .collect();
+        let p = solver::steady_state(nd, &self.pipes, &fixed, 1e-12, 200_000)?;
+        let mut q = 0.0;
+        for pp in &self.pipes {
+            let (a, b) = (pp.a as usize, pp.b as usize);
+            if left[a] && !left[b] {
+                q += pp.c * (p[a] - p[b]);
+            } else if left[b] && !left[a] {
+                q += pp.c * (p[b] - p[a]);
+            }
+        }
+        let len = w.walls[1].pos - w.walls[0].pos;
+        let h = w.walls[3].pos - w.walls[2].pos;
+        Ok(self.params.viscosity * q * len / (h * dp))
+    }
+
+    /// Set every non-drained domain to pressure `p` (content from the current volume).
+    pub fn set_uniform_pressure(&mut self, p: f64) {
+        let kf = self.kf();
+        for d in 0..self.dom.len() {
+            if !self.dom.drained[d] {
+                let target = self.dom.volume[d] * (p - self.params.p0) / kf
+                    + (self.dom.volume[d] - self.dom.reference[d]);
+                self.injected += target - self.dom.excess[d];
+                self.dom.excess[d] = target;
+            }
+        }
+        self.dom.update_pressures(self.params.p0, kf);
+    }
+
+    /// Refresh the persistent fields from the working state (before serialising).
+    pub fn sync(&mut self) {
+        self.reference.clone_from(&self.dom.reference);
+        self.excess.clone_from(&self.dom.excess);
+    }
+}
+
+/// Mean compressive normal force over the touching contacts (N per metre).
+pub fn mean_normal_force(w: &World) -> f64 {
+    let (mut s, mut n) = (0.0, 0usize);
+    for c in &w.contacts {
+        let f = c.fn_ - c.fbn;
+        if f > 0.0 {
+            s += f;
+            n += 1;
+        }
+    }
+    if n > 0 {
+        s / n as f64
+    } else {
+        0.0
+    }
+}

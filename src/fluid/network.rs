@@ -1,0 +1,798 @@
+//! The pore network's geometry: domains as the faces of the planar contact graph.
+//!
+//! Vertices are the particles that have a contact, one node per particle-wall contact (the
+//! particle's centre projected on the wall) and the four box corners. Edges are the network
+//! contacts (see [`select_edges`]), the particle-wall contacts and the wall pieces between
+//! consecutive wall nodes. Faces are traced with the usual half-edge rule (at each vertex the
+//! next edge is the one clockwise after the reverse of the arriving edge), so every bounded
+//! face is walked counter-clockwise with the face on its left; the walk around the outside of
+//! the box is dropped, and the walk around a cluster that touches nothing else is attached to
+//! the face that encloses it.
+//!
+//! A domain's volume is the area of its polygon of vertex positions, minus the sector of each
+//! particle inside it (interior angle times r^2/2), plus half the lens of each pair of
+//! consecutive overlapping particles (subtracted twice otherwise), plus half the cap of a
+//! particle cut by a wall; then floored (SPEC section 2). The pressure force on a particle is
+//! p times the chord between its two contact points on the loop, directed into the particle
+//! (the integral of p*n over the arc facing the domain); wall pieces carry p times their
+//! length onto the wall.
+
+use crate::engine::World;
+use crate::math::Vec2;
+use crate::model::{Axis, Model};
+use rayon::prelude::*;
+
+const WALL_TAG: u64 = 1 << 40;
+const CORNER_TAG: u64 = 2 << 40;
+/// Marker for "no domain".
+pub const NONE: u32 = u32::MAX;
+
+/// A vertex of the network, encoded so that the same vertex has the same key across rebuilds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Vert {
+    Particle(u32),
+    /// The node where particle `1` touches wall `0`.
+    Wall(u8, u32),
+    /// The corner of an x-wall and a y-wall.
+    Corner(u8, u8),
+}
+
+impl Vert {
+    pub fn key(self) -> u64 {
+        match self {
+            Vert::Particle(i) => i as u64,
+            Vert::Wall(k, i) => WALL_TAG | ((k as u64) << 32) | i as u64,
+            Vert::Corner(a, b) => CORNER_TAG | ((a as u64) << 8) | b as u64,
+        }
+    }
+    pub fn pos(self, w: &World) -> Vec2 {
+        match self {
+            Vert::Particle(i) => w.p.pos[i as usize],
+            Vert::Wall(k, i) => {
+                let wall = &w.walls[k as usize];
+                let c = w.p.pos[i as usize];
+                match wall.axis {
+                    Axis::X => Vec2::new(wall.pos, c.y),
+                    Axis::Y => Vec2::new(c.x, wall.pos),
+                }
+            }
+            Vert::Corner(a, b) => Vec2::new(w.walls[a as usize].pos, w.walls[b as usize].pos),
+        }
+    }
+}
+
+/// The contacts that bound domains.
+#[derive(Clone, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct EdgeSet {
+    /// Particle pairs (i < j), sorted.
+    pub pp: Vec<(u32, u32)>,
+    /// (wall, particle) contacts, sorted.
+    pub pw: Vec<(u8, u32)>,
+}
+
+/// Which contacts bound domains now. A bonded pair always does; an unbonded pair joins when
+/// its particles overlap and leaves when its surface gap exceeds `gap_off` (hysteresis against
+/// contacts flickering at zero overlap); particle-wall contacts likewise. `prev` is the
+/// previous candidate set (before [`planarize`]).
+pub fn select_edges(w: &World, prev: &EdgeSet, gap_off: f64) -> EdgeSet {
+    let mut pp = Vec::with_capacity(prev.pp.len() + 16);
+    let mut k = 0usize;
+    for c in &w.contacts {
+        let key = (c.i, c.j);
+        while k < prev.pp.len() && prev.pp[k] < key {
+            k += 1;
+        }
+        let was = k < prev.pp.len() && prev.pp[k] == key;
+        let (i, j) = (c.i as usize, c.j as usize);
+        let d = (w.p.pos[j] - w.p.pos[i]).norm();
+        let gap = d - w.p.radius[i] - w.p.radius[j];
+        let bonded = c.model != Model::Rolling;
+        if bonded || gap < 0.0 || (was && gap < gap_off) {
+            pp.push(key);
+        }
+    }
+    let mut pw = Vec::new();
+    for (kw, wall) in w.walls.iter().enumerate() {
+        for &i in w.wall_candidates(kw) {
+            let c = match wall.axis {
+                Axis::X => w.p.pos[i as usize].x,
+                Axis::Y => w.p.pos[i as usize].y,
+            };
+            let ov = wall.overlap(c, w.p.radius[i as usize]);
+            let key = (kw as u8, i);
+            if ov > 0.0 || (ov > -gap_off && prev.pw.binary_search(&key).is_ok()) {
+                pw.push(key);
+            }
+        }
+    }
+    pw.sort_unstable();
+    EdgeSet { pp, pw }
+}
+
+/// Make the candidate set planar: where two pair segments cross (possible under large
+/// overlaps), the weaker is dropped: unbonded before bonded, then the one with the smaller
+/// overlap relative to its radii.
+pub fn planarize(w: &World, edges: &EdgeSet) -> EdgeSet {
+    let mut pp = edges.pp.clone();
+    let strength: Vec<f64> = pp
+        .iter()
+        .map(|&(i, j)| {
+            let bonded = w
+                .contacts
+                .binary_search_by(|c| (c.i, c.j).cmp(&(i, j)))
+                .map(|k| w.contacts[k].model != Model::Rolling)
+                .unwrap_or(false);
+            let (i, j) = (i as usize, j as usize);
+            let gap = (w.p.pos[j] - w.p.pos[i]).norm() - w.p.radius[i] - w.p.radius[j];
+            (if bonded { 1.0 } else { 0.0 }) - gap / (w.p.radius[i] + w.p.radius[j])
+        })
+        .collect();
+    remove_crossings(w, &mut pp, &strength);
+    EdgeSet {
+        pp,
+        pw: edges.pw.clone(),
+    }
+}
+
+fn orient(a: Vec2, b: Vec2, c: Vec2) -> f64 {
+    (b - a).cross(c - a)
+}
+
+fn segments_cross(a: Vec2, b: Vec2, c: Vec2, d: Vec2) -> bool {
+    let o1 = orient(a, b, c);
+    let o2 = orient(a, b, d);
+    let o3 = orient(c, d, a);
+    let o4 = orient(c, d, b);
+    o1 * o2 < 0.0 && o3 * o4 < 0.0
+}
+
+fn remove_crossings(w: &World, pp: &mut Vec<(u32, u32)>, strength: &[f64]) {
+    if pp.is_empty() {
+        return;
+    }
+    let seg = |e: (u32, u32)| (w.p.pos[e.0 as usize], w.p.pos[e.1 as usize]);
+    let mut lmax: f64 = 0.0;
+    let (mut lo, mut hi) = (Vec2::new(f64::MAX, f64::MAX), Vec2::new(f64::MIN, f64::MIN));
+    for &e in pp.iter() {
+        let (a, b) = seg(e);
+        lmax = lmax.max((b - a).norm());
+        let m = (a + b) * 0.5;
+        lo = Vec2::new(lo.x.min(m.x), lo.y.min(m.y));
+        hi = Vec2::new(hi.x.max(m.x), hi.y.max(m.y));
+    }
+    let cell = lmax.max(1e-12);
+    let nx = (((hi.x - lo.x) / cell) as usize + 1).min(1 << 15);
+    let ny = (((hi.y - lo.y) / cell) as usize + 1).min(1 << 15);
+    let cell_of = |m: Vec2| -> (usize, usize) {
+        (
+            (((m.x - lo.x) / cell) as usize).min(nx - 1),
+            (((m.y - lo.y) / cell) as usize).min(ny - 1),
+        )
+    };
+    let mut order: Vec<(usize, u32)> = pp
+        .iter()
+        .enumerate()
+        .map(|(k, &e)| {
+            let (a, b) = seg(e);
+            let (cx, cy) = cell_of((a + b) * 0.5);
+            (cy * nx + cx, k as u32)
+        })
+        .collect();
+    order.sort_unstable();
+    let mut start = vec![0u32; nx * ny + 1];
+    for &(c, _) in &order {
+        start[c + 1] += 1;
+    }
+    for c in 0..nx * ny {
+        start[c + 1] += start[c];
+    }
+    let mut removed = vec![false; pp.len()];
+    for k in 0..pp.len() {
+        if removed[k] {
+            continue;
+        }
+        let e = pp[k];
+        let (a, b) = seg(e);
+        let (cx, cy) = cell_of((a + b) * 0.5);
+        'outer: for gy in cy.saturating_sub(1)..(cy + 2).min(ny) {
+            for gx in cx.saturating_sub(1)..(cx + 2).min(nx) {
+                let c = gy * nx + gx;
+                for &(_, m) in &order[start[c] as usize..start[c + 1] as usize] {
+                    let m = m as usize;
+                    if m <= k || removed[m] {
+                        continue;
+                    }
+                    let f = pp[m];
+                    if f.0 == e.0 || f.0 == e.1 || f.1 == e.0 || f.1 == e.1 {
+                        continue;
+                    }
+                    let (c1, d1) = seg(f);
+                    if segments_cross(a, b, c1, d1) {
+                        if strength[m] < strength[k] {
+                            removed[m] = true;
+                        } else {
+                            removed[k] = true;
+                            break 'outer;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    let mut k = 0;
+    pp.retain(|_| {
+        k += 1;
+        !removed[k - 1]
+    });
+}
+
+/// One corner of a domain's loop: the loop arrives at `v` from `prev` and leaves to `next`.
+#[derive(Clone, Copy, Debug)]
+pub struct Entry {
+    pub prev: Vert,
+    pub v: Vert,
+    pub next: Vert,
+}
+
+/// A pipe of the network: a particle pair or a particle-wall contact between two domains.
+#[derive(Clone, Copy, Debug)]
+pub struct NetPipe {
+    pub a: u32,
+    pub b: u32,
+    pub i: u32,
+    /// The other particle, or `u32::MAX` for a wall contact (then `wall` names the wall).
+    pub j: u32,
+    pub wall: u8,
+}
+
+/// The traced network: domains as loops of entries, pipes, and how to find them again.
+#[derive(Clone, Debug, Default)]
+pub struct Topology {
+    /// Entries of domain d: `entries[start[d]..start[d + 1]]` (its loops one after another).
+    pub start: Vec<u32>,
+    pub entries: Vec<Entry>,
+    /// Whether the domain touches a wall.
+    pub at_wall: Vec<bool>,
+    pub pipes: Vec<NetPipe>,
+    /// (from key, to key) -> domain on its left, sorted, for mapping contents across rebuilds.
+    pub half_edges: Vec<(u64, u64, u32)>,
+    /// The domain containing the hole centre, if any.
+    pub hole: Option<u32>,
+    /// Per particle, the entries where it is the vertex (CSR), for the force gather.
+    pub part_start: Vec<u32>,
+    pub part_entries: Vec<u32>,
+    /// Loops around isolated clusters that no domain encloses (dropped).
+    pub orphan_loops: u32,
+    /// Area of the particles with no network contact floating inside each domain (they
+    /// displace fluid but bound nothing).
+    pub floating_area: Vec<f64>,
+    pub floating: u32,
+}
+
+impl Topology {
+    pub fn domains(&self) -> usize {
+        self.start.len().saturating_sub(1)
+    }
+    pub fn entries_of(&self, d: usize) -> &[Entry] {
+        &self.entries[self.start[d] as usize..self.start[d + 1] as usize]
+    }
+}
+
+fn polygon_area(pts: &[Vec2]) -> f64 {
+    let n = pts.len();
+    let mut a = 0.0;
+    for k in 0..n {
+        a += pts[k].cross(pts[(k + 1) % n]);
+    }
+    0.5 * a
+}
+
+fn point_in_polygon(p: Vec2, pts: &[Vec2]) -> bool {
+    let n = pts.len();
+    let mut inside = false;
+    let mut j = n - 1;
+    for i in 0..n {
+        let (a, b) = (pts[i], pts[j]);
+        if (a.y > p.y) != (b.y > p.y) && p.x < (b.x - a.x) * (p.y - a.y) / (b.y - a.y) + a.x {
+            inside = !inside;
+        }
+        j = i;
+    }
+    inside
+}
+
+/// Trace the faces of the planar graph given by `edges` on the four box walls of `w` (left,
+/// right, bottom, top) and build the domains.
+pub fn trace(w: &World, edges: &EdgeSet, hole_centre: Option<Vec2>) -> Topology {
+    let n = w.p.len();
+    // local vertex table
+    let mut verts: Vec<Vert> = Vec::new();
+    let mut local = vec![u32::MAX; n];
+    let mut add_particle = |i: u32, verts: &mut Vec<Vert>| -> u32 {
+        if local[i as usize] == u32::MAX {
+            local[i as usize] = verts.len() as u32;
+            verts.push(Vert::Particle(i));
+        }
+        local[i as usize]
+    };
+    let mut und: Vec<(u32, u32)> = Vec::with_capacity(edges.pp.len() + 3 * edges.pw.len() + 4);
+    for &(i, j) in &edges.pp {
+        let a = add_particle(i, &mut verts);
+        let b = add_particle(j, &mut verts);
+        und.push((a, b));
+    }
+    let has_box = w.walls.len() == 4;
+    let mut wall_nodes: Vec<Vec<(f64, u32)>> = vec![Vec::new(); w.walls.len()];
+    let mut pw_local: Vec<u32> = Vec::with_capacity(edges.pw.len());
+    for &(k, i) in &edges.pw {
+        let a = add_particle(i, &mut verts);
+        let b = verts.len() as u32;
+        pw_local.push(b);
+        verts.push(Vert::Wall(k, i));
+        und.push((a, b));
+        let c = w.p.pos[i as usize];
+        let along = match w.walls[k as usize].axis {
+            Axis::X => c.y,
+            Axis::Y => c.x,
+        };
+        wall_nodes[k as usize].push((along, b));
+    }
+    if has_box {
+        // corners: (left|right) x (bottom|top)
+        let mut corner = [[0u32; 2]; 2];
+        for (a, row) in corner.iter_mut().enumerate() {
+            for (b, slot) in row.iter_mut().enumerate() {
+                *slot = verts.len() as u32;
+                verts.push(Vert::Corner(a as u8, 2 + b as u8));
+            }
+        }
+        for (k, nodes) in wall_nodes.iter_mut().enumerate() {
+            let (c0, c1) = match k {
+                0 => (corner[0][0], corner[0][1]),
+                1 => (corner[1][0], corner[1][1]),
+                2 => (corner[0][0], corner[1][0]),
+                _ => (corner[0][1], corner[1][1]),
+            };
+            nodes.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            let mut last = c0;
+            for &(_, v) in nodes.iter() {
+                und.push((last, v));
+                last = v;
+            }
+            und.push((last, c1));
+        }
+    }
+    let nv = verts.len();
+    let pos: Vec<Vec2> = verts.iter().map(|v| v.pos(w)).collect();
+    // outgoing half-edges sorted by angle (CSR)
+    let mut start = vec![0u32; nv + 1];
+    for &(a, b) in &und {
+        start[a as usize + 1] += 1;
+        start[b as usize + 1] += 1;
+    }
+    for k in 0..nv {
+        start[k + 1] += start[k];
+    }
+    let mut fill = start.clone();
+    let mut to = vec![0u32; start[nv] as usize];
+    for &(a, b) in &und {
+        to[fill[a as usize] as usize] = b;
+        fill[a as usize] += 1;
+        to[fill[b as usize] as usize] = a;
+        fill[b as usize] += 1;
+    }
+    for v in 0..nv {
+        let s = &mut to[start[v] as usize..start[v + 1] as usize];
+        let pv = pos[v];
+        s.sort_by(|&a, &b| {
+            let da = pos[a as usize] - pv;
+            let db = pos[b as usize] - pv;
+            libm::atan2(da.y, da.x)
+                .total_cmp(&libm::atan2(db.y, db.x))
+                .then(a.cmp(&b))
+        });
+    }
+    let nh = to.len();
+    let mut from = vec![0u32; nh];
+    for v in 0..nv {
+        for h in start[v]..start[v + 1] {
+            from[h as usize] = v as u32;
+        }
+    }
+    let find = |v: u32, target: u32| -> u32 {
+        for h in start[v as usize]..start[v as usize + 1] {
+            if to[h as usize] == target {
+                return h;
+            }
+        }
+        unreachable!("half-edge without twin")
+    };
+    // next(h: u->v) = at v, the edge clockwise before the twin v->u
+    let next = |h: u32| -> u32 {
+        let v = to[h as usize];
+        let u = from[h as usize];
+        let t = find(v, u);
+        let (s, e) = (start[v as usize], start[v as usize + 1]);
+        if t == s {
+            e - 1
+        } else {
+            t - 1
+        }
+    };
+    let mut face_of = vec![u32::MAX; nh];
+    let mut loops: Vec<Vec<u32>> = Vec::new();
+    for h0 in 0..nh as u32 {
+        if face_of[h0 as usize] != u32::MAX {
+            continue;
+        }
+        let id = loops.len() as u32;
+        let mut lp = Vec::new();
+        let mut h = h0;
+        loop {
+            face_of[h as usize] = id;
+            lp.push(h);
+            h = next(h);
+            if h == h0 {
+                break;
+            }
+        }
+        loops.push(lp);
+    }
+    // classify loops
+    let loop_pts =
+        |lp: &[u32]| -> Vec<Vec2> { lp.iter().map(|&h| pos[from[h as usize] as usize]).collect() };
+    let areas: Vec<f64> = loops.iter().map(|lp| polygon_area(&loop_pts(lp))).collect();
+    let has_corner = |lp: &[u32]| {
+        lp.iter()
+            .any(|&h| matches!(verts[from[h as usize] as usize], Vert::Corner(..)))
+    };
+    let mut domain_of_loop = vec![NONE; loops.len()];
+    let mut outer: Vec<usize> = Vec::new();
+    let mut nd = 0u32;
+    for (k, lp) in loops.iter().enumerate() {
+        if areas[k] > 0.0 {
+            domain_of_loop[k] = nd;
+            nd += 1;
+        } else if !(has_box && has_corner(lp)) {
+            outer.push(k);
+        }
+    }
+    // attach cluster loops to the smallest enclosing domain loop
+    let mut bbox: Vec<(Vec2, Vec2)> = Vec::with_capacity(loops.len());
+    for lp in &loops {
+        let pts = loop_pts(lp);
+        let mut lo = Vec2::new(f64::MAX, f64::MAX);
+        let mut hi = Vec2::new(f64::MIN, f64::MIN);
+        for p in pts {
+            lo = Vec2::new(lo.x.min(p.x), lo.y.min(p.y));
+            hi = Vec2::new(hi.x.max(p.x), hi.y.max(p.y));
+        }
+        bbox.push((lo, hi));
+    }
+    let mut orphan_loops = 0;
+    let mut extra: Vec<Vec<usize>> = vec![Vec::new(); nd as usize];
+    for &k in &outer {
+        let p = pos[from[loops[k][0] as usize] as usize];
+        let mut best: Option<(f64, usize)> = None;
+        for (m, lp) in loops.iter().enumerate() {
+            if domain_of_loop[m] == NONE {
+                continue;
+            }
+            let (lo, hi) = bbox[m];
+            if p.x < lo.x || p.x > hi.x || p.y < lo.y || p.y > hi.y {
+                continue;
+            }
+            if best.is_some_and(|(a, _)| a <= areas[m]) {
+                continue;
+            }
+            if point_in_polygon(p, &loop_pts(lp)) {
+                best = Some((areas[m], m));
+            }
+        }
+        match best {
+            Some((_, m)) => {
+                domain_of_loop[k] = domain_of_loop[m];
+                extra[domain_of_loop[m] as usize].push(k);
+            }
+            None => orphan_loops += 1,
+        }
+    }
+    // entries per domain
+    let mut t = Topology {
+        orphan_loops,
+        ..Default::default()
+    };
+    t.start.push(0);
+    let mut dom_loops: Vec<Vec<usize>> = vec![Vec::new(); nd as usize];
+    for (k, &d) in domain_of_loop.iter().enumerate() {
+        if d != NONE && areas[k] > 0.0 {
+            dom_loops[d as usize].push(k);
+        }
+    }
+    for d in 0..nd as usize {
+        let mut at_wall = false;
+        for &k in dom_loops[d].iter().chain(extra[d].iter()) {
+            for &h in &loops[k] {
+                let hn = next(h);
+                let e = Entry {
+                    prev: verts[from[h as usize] as usize],
+                    v: verts[to[h as usize] as usize],
+                    next: verts[to[hn as usize] as usize],
+                };
+                at_wall |= !matches!(e.v, Vert::Particle(_));
+                t.entries.push(e);
+            }
+        }
+        t.start.push(t.entries.len() as u32);
+        t.at_wall.push(at_wall);
+    }
+    // pipes
+    let dom = |h: u32| domain_of_loop[face_of[h as usize] as usize];
+    for &(i, j) in &edges.pp {
+        let (a, b) = (local[i as usize], local[j as usize]);
+        let h = find(a, b);
+        let (da, db) = (dom(h), dom(find(b, a)));
+        if da != NONE && db != NONE && da != db {
+            t.pipes.push(NetPipe {
+                a: da,
+                b: db,
+                i,
+                j,
+                wall: 0,
+            });
+        }
+    }
+    for (k, &(kw, i)) in edges.pw.iter().enumerate() {
+        let a = local[i as usize];
+        let b = pw_local[k];
+        let (da, db) = (dom(find(a, b)), dom(find(b, a)));
+        if da != NONE && db != NONE && da != db {
+            t.pipes.push(NetPipe {
+                a: da,
+                b: db,
+                i,
+                j: u32::MAX,
+                wall: kw,
+            });
+        }
+    }
+    // half-edge map
+    for h in 0..nh as u32 {
+        let d = dom(h);
+        if d != NONE {
+            t.half_edges.push((
+                verts[from[h as usize] as usize].key(),
+                verts[to[h as usize] as usize].key(),
+                d,
+            ));
+        }
+    }
+    t.half_edges.sort_unstable();
+    // hole
+    if let Some(c) = hole_centre {
+        let mut best: Option<(f64, u32)> = None;
+        for (k, lp) in loops.iter().enumerate() {
+            let d = domain_of_loop[k];
+            if d == NONE || areas[k] <= 0.0 {
+                continue;
+            }
+            if best.is_some_and(|(a, _)| a <= areas[k]) {
+                continue;
+            }
+            if point_in_polygon(c, &loop_pts(lp)) {
+                best = Some((areas[k], d));
+            }
+        }
+        t.hole = best.map(|b| b.1);
+    }
+    // floating particles: locate the domain loop that contains each centre (grid of loop
+    // bounding boxes)
+    t.floating_area = vec![0.0; nd as usize];
+    let floating: Vec<usize> = (0..n).filter(|&i| local[i] == u32::MAX).collect();
+    if !floating.is_empty() && nd > 0 {
+        let (mut lo, mut hi) = (Vec2::new(f64::MAX, f64::MAX), Vec2::new(f64::MIN, f64::MIN));
+        let mut size = 0.0f64;
+        for (k, b) in bbox.iter().enumerate() {
+            if domain_of_loop[k] == NONE || areas[k] <= 0.0 {
+                continue;
+            }
+            lo = Vec2::new(lo.x.min(b.0.x), lo.y.min(b.0.y));
+            hi = Vec2::new(hi.x.max(b.1.x), hi.y.max(b.1.y));
+            size = size.max((b.1.x - b.0.x).max(b.1.y - b.0.y));
+        }
+        let cell = (size * 0.5).max(1e-12);
+        let gx = (((hi.x - lo.x) / cell) as usize + 1).min(4096);
+        let gy = (((hi.y - lo.y) / cell) as usize + 1).min(4096);
+        let ci = |x: f64, lo: f64, g: usize| (((x - lo) / cell).max(0.0) as usize).min(g - 1);
+        let mut grid: Vec<Vec<u32>> = vec![Vec::new(); gx * gy];
+        for (k, b) in bbox.iter().enumerate() {
+            if domain_of_loop[k] == NONE || areas[k] <= 0.0 {
+                continue;
+            }
+            for y in ci(b.0.y, lo.y, gy)..=ci(b.1.y, lo.y, gy) {
+                for x in ci(b.0.x, lo.x, gx)..=ci(b.1.x, lo.x, gx) {
+                    grid[y * gx + x].push(k as u32);
+                }
+            }
+        }
+        for &i in &floating {
+            let p = w.p.pos[i];
+            if p.x < lo.x || p.x > hi.x || p.y < lo.y || p.y > hi.y {
+                continue;
+            }
+            let mut best: Option<(f64, usize)> = None;
+            for &k in &grid[ci(p.y, lo.y, gy) * gx + ci(p.x, lo.x, gx)] {
+                let k = k as usize;
+                let (blo, bhi) = bbox[k];
+                if p.x < blo.x || p.x > bhi.x || p.y < blo.y || p.y > bhi.y {
+                    continue;
+                }
+                if best.is_some_and(|(a, _)| a <= areas[k]) {
+                    continue;
+                }
+                if point_in_polygon(p, &loop_pts(&loops[k])) {
+                    best = Some((areas[k], k));
+                }
+            }
+            if let Some((_, k)) = best {
+                let r = w.p.radius[i];
+                t.floating_area[domain_of_loop[k] as usize] += std::f64::consts::PI * r * r;
+                t.floating += 1;
+            }
+        }
+    }
+    // particle -> entries
+    let mut ps = vec![0u32; n + 1];
+    for e in &t.entries {
+        if let Vert::Particle(i) = e.v {
+            ps[i as usize + 1] += 1;
+        }
+    }
+    for k in 0..n {
+        ps[k + 1] += ps[k];
+    }
+    let mut fill = ps.clone();
+    let mut pe = vec![0u32; ps[n] as usize];
+    for (k, e) in t.entries.iter().enumerate() {
+        if let Vert::Particle(i) = e.v {
+            pe[fill[i as usize] as usize] = k as u32;
+            fill[i as usize] += 1;
+        }
+    }
+    t.part_start = ps;
+    t.part_entries = pe;
+    t
+}
+
+/// Per-step geometry of the domains.
+#[derive(Clone, Debug, Default)]
+pub struct Geometry {
+    /// Domain volumes (floored).
+    pub volume: Vec<f64>,
+    /// Raw volumes before the floor (diagnostic: how often the floor acts).
+    pub raw_volume: Vec<f64>,
+    /// Per entry: the chord vector c_out - c_in of a particle vertex (zero otherwise).
+    pub chord: Vec<Vec2>,
+    /// Per domain: total length of its wall pieces on each of the four walls.
+    pub wall_len: Vec<[f64; 4]>,
+}
+
+/// Contact point of particle vertex `v` toward vertex `x` on its loop.
+#[inline]
+fn contact_point(w: &World, v: u32, x: Vert) -> Vec2 {
+    let pv = w.p.pos[v as usize];
+    let rv = w.p.radius[v as usize];
+    match x {
+        Vert::Particle(j) => {
+            let d = w.p.pos[j as usize] - pv;
+            let dist = d.norm();
+            let overlap = rv + w.p.radius[j as usize] - dist;
+            pv + d * ((rv - 0.5 * overlap) / dist)
+        }
+        other => other.pos(w),
+    }
+}
+
+fn lens_area(r1: f64, r2: f64, d: f64) -> f64 {
+    if d >= r1 + r2 {
+        return 0.0;
+    }
+    let (rs, rl) = if r1 < r2 { (r1, r2) } else { (r2, r1) };
+    if d <= rl - rs {
+        return std::f64::consts::PI * rs * rs;
+    }
+    let a1 = libm::acos(((d * d + r1 * r1 - r2 * r2) / (2.0 * d * r1)).clamp(-1.0, 1.0));
+    let a2 = libm::acos(((d * d + r2 * r2 - r1 * r1) / (2.0 * d * r2)).clamp(-1.0, 1.0));
+    let k = (-d + r1 + r2) * (d + r1 - r2) * (d - r1 + r2) * (d + r1 + r2);
+    r1 * r1 * a1 + r2 * r2 * a2 - 0.5 * k.max(0.0).sqrt()
+}
+
+fn cap_area(r: f64, depth: f64) -> f64 {
+    if depth <= 0.0 {
+        return 0.0;
+    }
+    let h = (r - depth).max(-r);
+    r * r * libm::acos((h / r).clamp(-1.0, 1.0)) - h * (r * r - h * h).max(0.0).sqrt()
+}
+
+/// Compute volumes, chords and wall lengths at the current positions. `floor` is the volume
+/// floor per unit perimeter (volume_floor * a0).
+pub fn geometry(w: &World, t: &Topology, floor: f64, g: &mut Geometry) {
+    let nd = t.domains();
+    let per: Vec<(f64, f64, [f64; 4])> = (0..nd)
+        .into_par_iter()
+        .with_min_len(64)
+        .map(|d| {
+            let es = t.entries_of(d);
+            let mut area2 = 0.0;
+            let mut sectors = 0.0;
+            let mut perim = 0.0;
+            let mut wl = [0.0; 4];
+            for e in es {
+                let pv = e.v.pos(w);
+                let pn = e.next.pos(w);
+                area2 += pv.cross(pn);
+                let seg = (pn - pv).norm();
+                perim += seg;
+                if let Vert::Particle(i) = e.v {
+                    let r = w.p.radius[i as usize];
+                    let pp = e.prev.pos(w);
+                    let a = pn - pv;
+                    let b = pp - pv;
+                    let mut th = libm::atan2(a.cross(b), a.dot(b));
+                    if th <= 0.0 {
+                        th += 2.0 * std::f64::consts::PI;
+                    }
+                    sectors += 0.5 * th * r * r;
+                    match e.next {
+                        Vert::Particle(j) => {
+                            let rj = w.p.radius[j as usize];
+                            sectors -= 0.5 * lens_area(r, rj, seg);
+                        }
+                        Vert::Wall(..) => sectors -= 0.5 * cap_area(r, r - seg),
+                        Vert::Corner(..) => {}
+                    }
+                    if let Vert::Wall(..) = e.prev {
+                        let s = (pp - pv).norm();
+                        sectors -= 0.5 * cap_area(r, r - s);
+                    }
+                } else if !matches!(e.next, Vert::Particle(_)) {
+                    // a wall piece: both ends on the same wall
+                    let k = match (e.v, e.next) {
+                        (Vert::Wall(k, _), _) | (Vert::Corner(..), Vert::Wall(k, _)) => k,
+                        (Vert::Corner(a, b), Vert::Corner(c, _)) => {
+                            if a == c {
+                                a
+                            } else {
+                                b
+                            }
+                        }
+                        _ => 0,
+                    };
+                    wl[k as usize & 3] += seg;
+                }
+            }
+            let raw = 0.5 * area2 - sectors - t.floating_area[d];
+            (raw, raw.max(floor * perim), wl)
+        })
+        .collect();
+    g.volume.clear();
+    g.raw_volume.clear();
+    g.wall_len.clear();
+    for (raw, v, wl) in per {
+        g.raw_volume.push(raw);
+        g.volume.push(v);
+        g.wall_len.push(wl);
+    }
+    g.chord.clear();
+    g.chord.resize(t.entries.len(), Vec2::ZERO);
+    g.chord
+        .par_iter_mut()
+        .zip(t.entries.par_iter())
+        .with_min_len(1024)
+        .for_each(|(c, e)| {
+            if let Vert::Particle(i) = e.v {
+                *c = contact_point(w, i, e.next) - contact_point(w, i, e.prev);
+            }
+        });
+}

@@ -1,0 +1,710 @@
+//! The pressure update of a network of domains joined by Poiseuille pipes.
+//!
+//! Each domain d stores its fluid content `M_d` (volume at the reference pressure p0) and its
+//! current volume `V_d`; its pressure follows from both, `p_d = p0 + Kf*(M_d/V_d - 1)`. The
+//! content is kept as a fixed reference `R_d` (the volume when the domain was made) plus an
+//! excess `e_d`, `M_d = R_d + e_d`, so that the small flows of a step are added to a small
+//! number and the balance closes to round-off of the flows, not of the volumes. A pipe
+//! of conductance C carries `q = C*(p_a - p_b)` from a to b. Over a step the contents change
+//! only by the pipe flows (antisymmetric: what leaves a arrives at b) and the sources, so the
+//! total content is conserved to round-off by either method:
+//! - `explicit`: forward Euler, sub-cycled at a fraction of the stability limit
+//!   `dt_f <= min_d V_d/(Kf*sum_d C)`;
+//! - `implicit`: backward Euler, `(V_d/Kf)*x_d + dt*sum C*(x_d - x_j) = M_d + S_d*dt - V_d`
+//!   with `x = p - p0`, solved by Jacobi-preconditioned conjugate gradients (the matrix is a
+//!   symmetric M-matrix). The flows are then computed from the solved pressures and applied to
+//!   the contents, so the solver tolerance changes accuracy, never the fluid balance.
+//!
+//! Drained domains are held at p0: what flows into them is counted as drained.
+//! All loops are sequential and in a fixed order: the same bits at any thread count.
+
+#![allow(clippy::needless_range_loop)]
+
+use crate::error::{Error, Result};
+
+/// One pipe between domains a and b with conductance c (m^3/(Pa s) per metre).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pipe {
+    pub a: u32,
+    pub b: u32,
+    pub c: f64,
+}
+
+/// Statistics of one update.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct SolveStats {
+    /// CG iterations (implicit) or sub-steps (explicit).
+    pub iterations: u32,
+    /// The explicit stability limit of this network at this step (s).
+    pub dt_stable: f64,
+}
+
+/// The state the update works on. Vectors are indexed by domain.
+#[derive(Clone, Debug, Default)]
+pub struct Domains {
+    pub volume: Vec<f64>,
+    /// Reference part R_d of the content (fixed while the domain exists).
+    pub reference: Vec<f64>,
+    /// Excess part e_d of the content; M_d = R_d + e_d.
+    pub excess: Vec<f64>,
+    pub pressure: Vec<f64>,
+    pub drained: Vec<bool>,
+    /// Source rate into the domain (m^3/s per metre).
+    pub source: Vec<f64>,
+}
+
+impl Domains {
+    pub fn len(&self) -> usize {
+        self.volume.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.volume.is_empty()
+    }
+    /// Recompute every pressure from content and volume.
+    pub fn update_pressures(&mut self, p0: f64, kf: f64) {
+        for d in 0..self.len() {
+            self.pressure[d] = if self.drained[d] {
+                p0
+            } else {
+                p0 + kf * ((self.reference[d] - self.volume[d]) + self.excess[d]) / self.volume[d]
+            };
+        }
+    }
+}
+
+/// Scratch space of the implicit solve, kept between steps: the sparsity pattern of the
+/// matrix (rebuilt when the network's structure changes) and the vectors of the iteration.
+#[derive(Clone, Debug, Default)]
+pub struct Workspace {
+    /// Structure epoch the pattern was built for.
+    epoch: Option<u64>,
+    /// Full symmetric pattern (CSR over all domains; drained rows are identity rows).
+    row: Vec<u32>,
+    col: Vec<u32>,
+    /// Position of the diagonal in each row.
+    dpos: Vec<u32>,
+    /// For each pipe, the positions of its (a, b) and (b, a) entries (u32::MAX when one end
+    /// is drained).
+    ppos: Vec<(u32, u32)>,
+    val: Vec<f64>,
+    /// Incomplete Cholesky factor IC(0): the strictly lower part (same pattern, columns < i)
+    /// and its diagonal.
+    lrow: Vec<u32>,
+    lcol: Vec<u32>,
+    lval: Vec<f64>,
+    ldiag: Vec<f64>,
+    /// For each strictly-lower entry of L, its position in `val`.
+    lsrc: Vec<u32>,
+    r: Vec<f64>,
+    z: Vec<f64>,
+    pv: Vec<f64>,
+    ap: Vec<f64>,
+    x: Vec<f64>,
+    b: Vec<f64>,
+    sumc: Vec<f64>,
+}
+
+impl Workspace {
+    fn build_pattern(&mut self, d: &Domains, pipes: &[Pipe]) {
+        let n = d.len();
+        let mut nb: Vec<Vec<u32>> = vec![Vec::new(); n];
+        for p in pipes {
+            let (a, b) = (p.a as usize, p.b as usize);
+            if a != b && !d.drained[a] && !d.drained[b] {
+                nb[a].push(p.b);
+                nb[b].push(p.a);
+            }
+        }
+        self.row.clear();
+        self.col.clear();
+        self.dpos.clear();
+        self.row.push(0);
+        for (k, l) in nb.iter_mut().enumerate() {
+            l.push(k as u32);
+            l.sort_unstable();
+            l.dedup();
+            for &c in l.iter() {
+                if c as usize == k {
+                    self.dpos.push(self.col.len() as u32);
+                }
+                self.col.push(c);
+            }
+            self.row.push(self.col.len() as u32);
+        }
+        let find = |row: &[u32], col: &[u32], i: usize, j: u32| -> u32 {
+            let s = &col[row[i] as usize..row[i + 1] as usize];
+            row[i] + s.binary_search(&j).expect("pattern entry") as u32
+        };
+        self.ppos = pipes
+            .iter()
+            .map(|p| {
+                let (a, b) = (p.a as usize, p.b as usize);
+                if a != b && !d.drained[a] && !d.drained[b] {
+                    (
+                        find(&self.row, &self.col, a, p.b),
+                        find(&self.row, &self.col, b, p.a),
+                    )
+                } else {
+                    (u32::MAX, u32::MAX)
+                }
+            })
+            .collect();
+        // strictly lower pattern of L
+        self.lrow.clear();
+        self.lcol.clear();
+        self.lsrc.clear();
+        self.lrow.push(0);
+        for i in 0..n {
+            for k in self.row[i]..self.row[i + 1] {
+                let c = self.col[k as usize];
+                if (c as usize) < i {
+                    self.lcol.push(c);
+                    self.lsrc.push(k);
+                }
+            }
+            self.lrow.push(self.lcol.len() as u32);
+        }
+        self.val.resize(self.col.len(), 0.0);
+        self.lval.resize(self.lcol.len(), 0.0);
+        self.ldiag.resize(n, 0.0);
+    }
+
+    /// Assemble A = diag(V/Kf) + dt*L (free rows), identity on drained rows.
+    fn assemble(&mut self, d: &Domains, pipes: &[Pipe], dt: f64, kf: f64) {
+        for v in self.val.iter_mut() {
+            *v = 0.0;
+        }
+        for k in 0..d.len() {
+            self.val[self.dpos[k] as usize] = if d.drained[k] {
+                1.0
+            } else {
+                d.volume[k] / kf + dt * self.sumc[k]
+            };
+        }
+        for (p, &(ab, ba)) in pipes.iter().zip(&self.ppos) {
+            if ab != u32::MAX {
+                self.val[ab as usize] -= dt * p.c;
+                self.val[ba as usize] -= dt * p.c;
+            }
+        }
+    }
+
+    /// IC(0) of the assembled matrix (exists for these M-matrices; a non-positive pivot is
+    /// replaced by the diagonal entry itself, which keeps the preconditioner positive).
+    fn factor(&mut self) {
+        let n = self.ldiag.len();
+        for i in 0..n {
+            let (s, e) = (self.lrow[i] as usize, self.lrow[i + 1] as usize);
+            for k in s..e {
+                let j = self.lcol[k] as usize;
+                // dot of rows i and j of L over columns < j
+                let (mut a, ae) = (s, k);
+                let (mut b, be) = (self.lrow[j] as usize, self.lrow[j + 1] as usize);
+                let mut dot = 0.0;
+                while a < ae && b < be {
+                    let (ca, cb) = (self.lcol[a], self.lcol[b]);
+                    if ca == cb {
+                        dot += self.lval[a] * self.lval[b];
+                        a += 1;
+                        b += 1;
+                    } else if ca < cb {
+                        a += 1;
+                    } else {
+                        b += 1;
+                    }
+                }
+                self.lval[k] = (self.val[self.lsrc[k] as usize] - dot) / self.ldiag[j];
+            }
+            let mut sq = 0.0;
+            for k in s..e {
+                sq += self.lval[k] * self.lval[k];
+            }
+            let aii = self.val[self.dpos[i] as usize];
+            let piv = aii - sq;
+            self.ldiag[i] = if piv > 0.0 { piv.sqrt() } else { aii.sqrt() };
+        }
+    }
+
+    /// z = (L L^T)^-1 r
+    fn precondition(&self, r: &[f64], z: &mut [f64]) {
+        let n = self.ldiag.len();
+        for i in 0..n {
+            let mut v = r[i];
+            for k in self.lrow[i] as usize..self.lrow[i + 1] as usize {
+                v -= self.lval[k] * z[self.lcol[k] as usize];
+            }
+            z[i] = v / self.ldiag[i];
+        }
+        for i in (0..n).rev() {
+            z[i] /= self.ldiag[i];
+            let zi = z[i];
+            for k in self.lrow[i] as usize..self.lrow[i + 1] as usize {
+                z[self.lcol[k] as usize] -= self.lval[k] * zi;
+            }
+        }
+    }
+
+    fn matvec(&self, v: &[f64], out: &mut [f64]) {
+        for (i, o) in out.iter_mut().enumerate() {
+            let mut s = 0.0;
+            for k in self.row[i] as usize..self.row[i + 1] as usize {
+                s += self.val[k] * v[self.col[k] as usize];
+            }
+            *o = s;
+        }
+    }
+}
+
+/// Stability limit of forward Euler on this network: min over non-drained domains of
+/// V/(Kf*sum C).
+pub fn explicit_limit(d: &Domains, pipes: &[Pipe], kf: f64, sumc: &mut Vec<f64>) -> f64 {
+    sumc.clear();
+    sumc.resize(d.len(), 0.0);
+    for p in pipes {
+        sumc[p.a as usize] += p.c;
+        sumc[p.b as usize] += p.c;
+    }
+    let mut lim = f64::INFINITY;
+    for k in 0..d.len() {
+        if !d.drained[k] && sumc[k] > 0.0 {
+            lim = lim.min(d.volume[k] / (kf * sumc[k]));
+        }
+    }
+    lim
+}
+
+/// Apply the flows of `pipes` at pressures `p` over `dt` to the contents; returns the
+/// volume that flowed into drained domains.
+fn apply_flows(d: &mut Domains, pipes: &[Pipe], p: &[f64], dt: f64) -> f64 {
+    let mut drained = 0.0;
+    for pp in pipes {
+        let (a, b) = (pp.a as usize, pp.b as usize);
+        let dv = pp.c * (p[a] - p[b]) * dt;
+        if d.drained[a] {
+            drained -= dv;
+        } else {
+            d.excess[a] -= dv;
+        }
+        if d.drained[b] {
+            drained += dv;
+        } else {
+            d.excess[b] += dv;
+        }
+    }
+    for k in 0..d.len() {
+        let s = d.source[k] * dt;
+        if s != 0.0 {
+            if d.drained[k] {
+                drained += s;
+            } else {
+                d.excess[k] += s;
+            }
+        }
+    }
+    drained
+}
+
+/// Forward Euler, sub-cycled: `n = ceil(dt / (safety*limit))` equal sub-steps.
+pub fn step_explicit(
+    d: &mut Domains,
+    pipes: &[Pipe],
+    dt: f64,
+    p0: f64,
+    kf: f64,
+    safety: f64,
+    ws: &mut Workspace,
+) -> (f64, SolveStats) {
+    let lim = explicit_limit(d, pipes, kf, &mut ws.sumc);
+    let n = if lim.is_finite() {
+        (dt / (safety * lim)).ceil().max(1.0) as u64
+    } else {
+        1
+    };
+    let h = dt / n as f64;
+    let mut drained = 0.0;
+    let mut p = std::mem::take(&mut ws.x);
+    for _ in 0..n {
+        d.update_pressures(p0, kf);
+        p.clone_from(&d.pressure);
+        drained += apply_flows(d, pipes, &p, h);
+    }
+    ws.x = p;
+    d.update_pressures(p0, kf);
+    (
+        drained,
+        SolveStats {
+            iterations: n.min(u32::MAX as u64) as u32,
+            dt_stable: lim,
+        },
+    )
+}
+
+/// Backward Euler by conjugate gradients preconditioned with an incomplete Cholesky factor
+/// (IC(0)), warm-started from the current pressures. `epoch` identifies the network's
+/// structure: the sparsity pattern is rebuilt when it changes. Errors when the solve does not
+/// reach `tol` (residual relative to the right-hand side) in `max_iter` iterations.
+#[allow(clippy::too_many_arguments)]
+pub fn step_implicit(
+    d: &mut Domains,
+    pipes: &[Pipe],
+    dt: f64,
+    p0: f64,
+    kf: f64,
+    tol: f64,
+    max_iter: u32,
+    epoch: u64,
+    ws: &mut Workspace,
+) -> Result<(f64, SolveStats)> {
+    let n = d.len();
+    let lim = explicit_limit(d, pipes, kf, &mut ws.sumc);
+    if ws.epoch != Some(epoch) || ws.dpos.len() != n {
+        ws.build_pattern(d, pipes);
+        ws.epoch = Some(epoch);
+    }
+    ws.assemble(d, pipes, dt, kf);
+    ws.factor();
+    let mut r = std::mem::take(&mut ws.r);
+    let mut z = std::mem::take(&mut ws.z);
+    let mut pv = std::mem::take(&mut ws.pv);
+    let mut ap = std::mem::take(&mut ws.ap);
+    let mut x = std::mem::take(&mut ws.x);
+    let mut b = std::mem::take(&mut ws.b);
+    for v in [&mut r, &mut z, &mut pv, &mut ap, &mut x, &mut b] {
+        v.clear();
+        v.resize(n, 0.0);
+    }
+    for k in 0..n {
+        if !d.drained[k] {
+            b[k] = d.excess[k] + d.source[k] * dt + (d.reference[k] - d.volume[k]);
+            x[k] = d.pressure[k] - p0;
+        }
+    }
+    ws.matvec(&x, &mut ap);
+    let mut bnorm2 = 0.0;
+    for k in 0..n {
+        r[k] = b[k] - ap[k];
+        bnorm2 += b[k] * b[k];
+    }
+    let target = tol * tol * bnorm2;
+    let mut rr: f64 = r.iter().map(|v| v * v).sum();
+    let mut iters = 0u32;
+    let mut failure = None;
+    if rr > target && bnorm2 > 0.0 {
+        ws.precondition(&r, &mut z);
+        pv.copy_from_slice(&z);
+        let mut rz: f64 = r.iter().zip(z.iter()).map(|(a, b)| a * b).sum();
+        loop {
+            iters += 1;
+            ws.matvec(&pv, &mut ap);
+            let pap: f64 = pv.iter().zip(ap.iter()).map(|(a, b)| a * b).sum();
+            if pap <= 0.0 || !pap.is_finite() {
+                failure = Some(format!(
+                    "the matrix lost positive definiteness (p^T A p = {pap:e})"
+                ));
+                break;
+            }
+            let alpha = rz / pap;
+            for k in 0..n {
+                x[k] += alpha * pv[k];
+                r[k] -= alpha * ap[k];
+            }
+            rr = r.iter().map(|v| v * v).sum();
+            if rr <= target {
+                break;
+            }
+            if iters >= max_iter {
+                failure = Some(format!(
+                    "relative residual {:e} after {iters} iterations (tolerance {tol:e})",
+                    (rr / bnorm2).sqrt()
+                ));
+                break;
+            }
+            ws.precondition(&r, &mut z);
+            let rz_new: f64 = r.iter().zip(z.iter()).map(|(a, b)| a * b).sum();
+            let beta = rz_new / rz;
+            rz = rz_new;
+            for k in 0..n {
+                pv[k] = z[k] + beta * pv[k];
+            }
+        }
+    }
+    for k in 0..n {
+        x[k] = if d.drained[k] { p0 } else { x[k] + p0 };
+    }
+    let drained = if failure.is_none() {
+        apply_flows(d, pipes, &x, dt)
+    } else {
+        0.0
+    };
+    ws.r = r;
+    ws.z = z;
+    ws.pv = pv;
+    ws.ap = ap;
+    ws.x = x;
+    ws.b = b;
+    if let Some(what) = failure {
+        return Err(Error::NotConverged {
+            stage: "implicit pressure solve".into(),
+            what,
+        });
+    }
+    d.update_pressures(p0, kf);
+    Ok((
+        drained,
+        SolveStats {
+            iterations: iters,
+            dt_stable: lim,
+        },
+    ))
+}
+
+/// Steady state of the network (no storage, no sources) with the drained domains at the
+/// given fixed pressures: solves sum C*(p_d - p_j) = 0 on the free domains. Returns the
+/// pressures. Used to measure permeability.
+pub fn steady_state(
+    n: usize,
+    pipes: &[Pipe],
+    fixed: &[Option<f64>],
+    tol: f64,
+    max_iter: u32,
+) -> Result<Vec<f64>> {
+    let mut diag = vec![0.0; n];
+    for p in pipes {
+        diag[p.a as usize] += p.c;
+        diag[p.b as usize] += p.c;
+    }
+    let free: Vec<bool> = (0..n)
+        .map(|k| fixed[k].is_none() && diag[k] > 0.0)
+        .collect();
+    let mut b = vec![0.0; n];
+    for p in pipes {
+        let (a, bb) = (p.a as usize, p.b as usize);
+        if free[a] && !free[bb] {
+            b[a] += p.c * fixed[bb].unwrap_or(0.0);
+        }
+        if free[bb] && !free[a] {
+            b[bb] += p.c * fixed[a].unwrap_or(0.0);
+        }
+    }
+    let matvec = |v: &[f64], out: &mut [f64]| {
+        for k in 0..n {
+            out[k] = if free[k] { diag[k] * v[k] } else { 0.0 };
+        }
+        for p in pipes {
+            let (a, bb) = (p.a as usize, p.b as usize);
+            if free[a] && free[bb] {
+                out[a] -= p.c * v[bb];
+                out[bb] -= p.c * v[a];
+            }
+        }
+    };
+    let mut x = vec![0.0; n];
+    let mut r = b.clone();
+    let bnorm2: f64 = b.iter().map(|v| v * v).sum();
+    let mut z: Vec<f64> = (0..n)
+        .map(|k| if free[k] { r[k] / diag[k] } else { 0.0 })
+        .collect();
+    let mut pv = z.clone();
+    let mut ap = vec![0.0; n];
+    let mut rz: f64 = r.iter().zip(&z).map(|(a, b)| a * b).sum();
+    let mut it = 0;
+    loop {
+        if bnorm2 <= 0.0 {
+            break;
+        }
+        let rr: f64 = r.iter().map(|v| v * v).sum();
+        if rr <= tol * tol * bnorm2 {
+            break;
+        }
+        if it >= max_iter {
+            return Err(Error::NotConverged {
+                stage: "steady-state pressure solve".into(),
+                what: format!(
+                    "relative residual {:e} after {it} iterations",
+                    (rr / bnorm2).sqrt()
+                ),
+            });
+        }
+        it += 1;
+        matvec(&pv, &mut ap);
+        let pap: f64 = pv.iter().zip(&ap).map(|(a, b)| a * b).sum();
+        let alpha = rz / pap;
+        for k in 0..n {
+            x[k] += alpha * pv[k];
+            r[k] -= alpha * ap[k];
+        }
+        for k in 0..n {
+            z[k] = if free[k] { r[k] / diag[k] } else { 0.0 };
+        }
+        let rz_new: f64 = r.iter().zip(&z).map(|(a, b)| a * b).sum();
+        let beta = rz_new / rz;
+        rz = rz_new;
+        for k in 0..n {
+            pv[k] = z[k] + beta * pv[k];
+        }
+    }
+    Ok((0..n)
+        .map(|k| match fixed[k] {
+            Some(v) => v,
+            None => x[k],
+        })
+        .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn two(v1: f64, v2: f64, p1: f64, p2: f64, kf: f64) -> Domains {
+        Domains {
+            volume: vec![v1, v2],
+            reference: vec![v1, v2],
+            excess: vec![v1 * p1 / kf, v2 * p2 / kf],
+            pressure: vec![p1, p2],
+            drained: vec![false, false],
+            source: vec![0.0, 0.0],
+        }
+    }
+
+    #[test]
+    fn two_domains_relax_by_the_schemes_own_factors() {
+        let (kf, c, v1, v2) = (2.2e9, 2e-18, 3e-9, 5e-9);
+        let lam = kf * c * (1.0 / v1 + 1.0 / v2);
+        let dt = 0.3 / lam;
+        let mut ws = Workspace::default();
+        // explicit, one sub-step per step (safety large enough): factor 1 - lam*dt
+        let mut d = two(v1, v2, 1e6, 0.0, kf);
+        let pipes = [Pipe { a: 0, b: 1, c }];
+        let m0 = d.excess[0] + d.excess[1];
+        for n in 1..=20 {
+            let (dr, st) = step_explicit(&mut d, &pipes, dt, 0.0, kf, 1.0, &mut ws);
+            assert_eq!(dr, 0.0);
+            assert_eq!(st.iterations, 1);
+            let want = 1e6 * (1.0 - lam * dt).powi(n);
+            let got = d.pressure[0] - d.pressure[1];
+            assert!((got - want).abs() < 1e-7 * 1e6, "{n}: {got} vs {want}");
+        }
+        assert!(((d.excess[0] + d.excess[1]) - m0).abs() < 1e-15 * m0);
+        // implicit: factor 1/(1 + lam*dt)
+        let mut d = two(v1, v2, 1e6, 0.0, kf);
+        for n in 1..=20 {
+            step_implicit(&mut d, &pipes, dt, 0.0, kf, 1e-14, 100, 0, &mut ws).unwrap();
+            let want = 1e6 / (1.0 + lam * dt).powi(n);
+            let got = d.pressure[0] - d.pressure[1];
+            assert!((got - want).abs() < 1e-7 * 1e6, "{n}: {got} vs {want}");
+        }
+        // both approach exp(-lam t) as the step shrinks
+        let t = 2.0 / lam;
+        for method in 0..2 {
+            let mut d = two(v1, v2, 1e6, 0.0, kf);
+            let steps = 2000;
+            for _ in 0..steps {
+                if method == 0 {
+                    step_explicit(&mut d, &pipes, t / steps as f64, 0.0, kf, 1.0, &mut ws);
+                } else {
+                    let h = t / steps as f64;
+                    step_implicit(&mut d, &pipes, h, 0.0, kf, 1e-14, 100, 0, &mut ws).unwrap();
+                }
+            }
+            let got = (d.pressure[0] - d.pressure[1]) / 1e6;
+            let want = (-2.0f64).exp();
+            assert!(
+                (got - want).abs() < 2e-3 * want,
+                "{method}: {got} vs {want}"
+            );
+        }
+    }
+
+    #[test]
+    fn poiseuille_pipe_between_fixed_pressures() {
+        // domain 1 between two drained... use steady state: a chain of identical pipes gives
+        // a linear pressure profile and the Poiseuille flux a^3/(12 mu) * dp/L
+        let (a, mu, lp) = (2.5e-6, 1e-3, 1.5e-4);
+        let c = crate::fluid::conductance(a, mu, lp);
+        // one pipe between two fixed pressures: the Poiseuille flux, to round-off
+        let p = steady_state(
+            2,
+            &[Pipe { a: 0, b: 1, c }],
+            &[Some(3e5), Some(1e5)],
+            1e-14,
+            10,
+        )
+        .unwrap();
+        let q = c * (p[0] - p[1]);
+        let want = a * a * a / (12.0 * mu) * 2e5 / lp;
+        assert!((q - want).abs() <= 1e-15 * want, "{q:e} vs {want:e}");
+        let n = 11;
+        let pipes: Vec<Pipe> = (0..n - 1)
+            .map(|k| Pipe {
+                a: k as u32,
+                b: k as u32 + 1,
+                c,
+            })
+            .collect();
+        let mut fixed = vec![None; n];
+        fixed[0] = Some(1e6);
+        fixed[n - 1] = Some(0.0);
+        let p = steady_state(n, &pipes, &fixed, 1e-14, 100).unwrap();
+        for (k, pk) in p.iter().enumerate() {
+            let want = 1e6 * (1.0 - k as f64 / (n - 1) as f64);
+            assert!((pk - want).abs() < 1e-8 * 1e6, "{k}: {pk} vs {want}");
+        }
+        let q = c * (p[0] - p[1]);
+        let want = a.powi(3) / (12.0 * mu) * 1e6 / (lp * (n - 1) as f64);
+        assert!((q - want).abs() < 1e-10 * want, "{q} vs {want}");
+    }
+
+    /// A chain of equal domains fed from a large reservoir at p1 follows the diffusion
+    /// solution p = p1*erfc(x/(2*sqrt(D t))), D = Kf*C/V (in domain spacings squared).
+    #[test]
+    fn chain_of_domains_follows_erfc() {
+        let (kf, c, v, p1) = (2.2e9, 1e-18, 3e-9, 1e6);
+        let n = 200;
+        let mut d = Domains {
+            volume: vec![v; n],
+            reference: vec![v; n],
+            excess: vec![0.0; n],
+            pressure: vec![0.0; n],
+            drained: vec![false; n],
+            source: vec![0.0; n],
+        };
+        // the reservoir: domain 0, a million times larger
+        d.volume[0] = 1e6 * v;
+        d.reference[0] = 1e6 * v;
+        d.excess[0] = 1e6 * v * p1 / kf;
+        d.update_pressures(0.0, kf);
+        let pipes: Vec<Pipe> = (0..n - 1)
+            .map(|k| Pipe {
+                a: k as u32,
+                b: k as u32 + 1,
+                c,
+            })
+            .collect();
+        let dcoef = kf * c / v;
+        let t = 400.0 / dcoef; // sqrt(D t) = 20 spacings
+        let steps = 4000;
+        let mut ws = Workspace::default();
+        for _ in 0..steps {
+            step_implicit(
+                &mut d,
+                &pipes,
+                t / steps as f64,
+                0.0,
+                kf,
+                1e-13,
+                1000,
+                0,
+                &mut ws,
+            )
+            .unwrap();
+        }
+        let p_res = d.pressure[0];
+        let mut worst: f64 = 0.0;
+        for k in 1..120 {
+            let want = p_res * libm::erfc(k as f64 / (2.0 * (dcoef * t).sqrt()));
+            worst = worst.max((d.pressure[k] - want).abs() / p1);
+        }
+        assert!(worst < 0.01, "largest deviation from erfc: {worst:e} of p1");
+        assert!((p_res - p1).abs() < 1e-3 * p1);
+    }
+}

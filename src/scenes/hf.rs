@@ -1,0 +1,271 @@
+//! Hydraulic fracturing (SPEC sections 3 and 4): a consolidated sample with a central hole,
+//! servo walls at (sigma_x, sigma_y), constant-rate injection into the hole domain of the
+//! pore network. Records the injection pressure, cracks and AE from the start of injection,
+//! detects breakdown and ends by the end rule of SPEC section 3.
+
+use crate::engine::World;
+use crate::error::Result;
+use crate::fluid::Fluid;
+use crate::math::Vec2;
+use crate::monitor::{CrackCounts, CrackMonitor, CrackRecord};
+use crate::params::{HfParams, Params};
+use serde::{Deserialize, Serialize};
+
+/// One row of timeseries.csv.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct HfPoint {
+    /// Time since the start of injection (s).
+    pub time_s: f64,
+    pub injection_pressure_pa: f64,
+    pub injected_volume_m3: f64,
+    pub stored_volume_m3: f64,
+    pub drained_volume_m3: f64,
+    pub hole_volume_m3: f64,
+    pub cracks: CrackCounts,
+    /// Cracks in the AE window containing this time, so far.
+    pub ae: u64,
+    /// Measured wall stresses (Pa).
+    pub sigma_x_pa: f64,
+    pub sigma_y_pa: f64,
+    pub domains: usize,
+}
+
+/// Why a run ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum EndReason {
+    /// The set time after breakdown elapsed.
+    AfterBreakdown,
+    /// The fracture extent reached the set fraction of the half-width.
+    Extent,
+    /// t_max was reached.
+    TMax,
+}
+
+#[derive(Clone, Serialize, Deserialize)]
+pub struct Hf {
+    pub cfg: HfParams,
+    pub fluid: Fluid,
+    pub centre: Vec2,
+    /// World time at the start of injection.
+    pub t0: f64,
+    pub peak_pressure: f64,
+    pub peak_time: f64,
+    pub breakdown: bool,
+    pub breakdown_pressure: Option<f64>,
+    pub breakdown_time: Option<f64>,
+    detected_at: f64,
+    pub near_hole_cracks: u64,
+    pub extent: f64,
+    /// Microcracks per AE window since the start of injection.
+    pub ae: Vec<u64>,
+    pub series: Vec<HfPoint>,
+    next_record: f64,
+    seen: usize,
+    pub finished: bool,
+    pub end_reason: Option<EndReason>,
+    half_width: f64,
+}
+
+impl Hf {
+    /// Build the fluid network on a consolidated sample with its hole already cut, and start
+    /// the injection.
+    pub fn setup(w: &mut World, params: &Params, sh: f64) -> Result<Self> {
+        let cfg = params.hf.clone();
+        let centre = Vec2::new(
+            0.5 * (w.walls[0].pos + w.walls[1].pos),
+            0.5 * (w.walls[2].pos + w.walls[3].pos),
+        );
+        for (k, s) in [cfg.sigma_x, cfg.sigma_x, cfg.sigma_y, cfg.sigma_y]
+            .into_iter()
+            .enumerate()
+        {
+            w.walls[k].servo = Some(s);
+        }
+        w.set_density_scaling(cfg.density_scaling);
+        w.refresh_contact_forces();
+        let fluid = Fluid::new(w, &params.fluid, sh, Some(centre), cfg.injection_rate)?;
+        fluid.load(w);
+        w.update_time_step();
+        let half_width =
+            0.5 * (w.walls[1].pos - w.walls[0].pos).min(w.walls[3].pos - w.walls[2].pos);
+        Ok(Hf {
+            fluid,
+            centre,
+            t0: w.time,
+            peak_pressure: f64::MIN,
+            peak_time: 0.0,
+            breakdown: false,
+            breakdown_pressure: None,
+            breakdown_time: None,
+            detected_at: 0.0,
+            near_hole_cracks: 0,
+            extent: 0.0,
+            ae: Vec::new(),
+            series: Vec::new(),
+            next_record: 0.0,
+            seen: 0,
+            finished: false,
+            end_reason: None,
+            half_width,
+            cfg,
+        })
+    }
+
+    /// Injection time so far (s).
+    pub fn time(&self, w: &World) -> f64 {
+        w.time - self.t0
+    }
+
+    pub fn progress(&self, w: &World) -> f64 {
+        if self.finished {
+            return 1.0;
+        }
+        let t = self.time(w);
+        let by_time = t / self.cfg.t_max;
+        let by_extent = self.extent / (self.cfg.extent_fraction * self.half_width);
+        let by_breakdown = if self.breakdown {
+            0.5 + 0.5 * (w.time - self.detected_at) / self.cfg.after_breakdown.max(1e-30)
+        } else {
+            0.0
+        };
+        by_time.max(by_extent).max(by_breakdown).min(0.999)
+    }
+
+    fn point(&self, w: &World, mon: &CrackMonitor) -> HfPoint {
+        let t = self.time(w);
+        let win = (t / self.cfg.ae_window) as usize;
+        HfPoint {
+            time_s: t,
+            injection_pressure_pa: self.fluid.hole_pressure(),
+            injected_volume_m3: self.fluid.injected,
+            stored_volume_m3: self.fluid.stored(),
+            drained_volume_m3: self.fluid.drained,
+            hole_volume_m3: self.fluid.hole_volume(),
+            cracks: mon.counts.clone(),
+            ae: self.ae.get(win).copied().unwrap_or(0),
+            sigma_x_pa: 0.5 * (w.wall_stress(0) + w.wall_stress(1)),
+            sigma_y_pa: 0.5 * (w.wall_stress(2) + w.wall_stress(3)),
+            domains: self.fluid.dom.len(),
+        }
+    }
+
+    pub fn advance(&mut self, w: &mut World, mon: &mut CrackMonitor, n: u64) -> Result<bool> {
+        for _ in 0..n {
+            if self.finished {
+                break;
+            }
+            w.prepare();
+            let dt = w.dt;
+            self.fluid.step(w, dt)?;
+            mon.step(w);
+            let t = self.time(w);
+            for r in &mon.records[self.seen..] {
+                let d = (Vec2::new(r.x, r.y) - self.centre).norm();
+                if d <= self.cfg.hole_radius + self.cfg.hole_crack_distance {
+                    self.near_hole_cracks += 1;
+                }
+                self.extent = self.extent.max(d);
+                let win = ((r.time - self.t0) / self.cfg.ae_window) as usize;
+                if self.ae.len() <= win {
+                    self.ae.resize(win + 1, 0);
+                }
+                self.ae[win] += 1;
+            }
+            self.seen = mon.records.len();
+            let p = self.fluid.hole_pressure();
+            if p > self.peak_pressure {
+                self.peak_pressure = p;
+                self.peak_time = t;
+            }
+            if !self.breakdown
+                && self.near_hole_cracks > 0
+                && p < (1.0 - self.cfg.breakdown_drop) * self.peak_pressure
+            {
+                self.breakdown = true;
+                self.breakdown_pressure = Some(self.peak_pressure);
+                self.breakdown_time = Some(self.peak_time);
+                self.detected_at = w.time;
+            }
+            if t >= self.next_record {
+                let pt = self.point(w, mon);
+                self.series.push(pt);
+                self.next_record += self.cfg.record_interval;
+            }
+            let reason = if self.breakdown && w.time - self.detected_at >= self.cfg.after_breakdown
+            {
+                Some(EndReason::AfterBreakdown)
+            } else if self.extent >= self.cfg.extent_fraction * self.half_width {
+                Some(EndReason::Extent)
+            } else if t >= self.cfg.t_max {
+                Some(EndReason::TMax)
+            } else {
+                None
+            };
+            if let Some(r) = reason {
+                self.end_reason = Some(r);
+                self.finished = true;
+                let pt = self.point(w, mon);
+                self.series.push(pt);
+            }
+        }
+        Ok(self.finished)
+    }
+
+    /// The fracture's trend: the principal axis of the second moments of the crack positions
+    /// about the hole centre, degrees from x in [0, 180). None without cracks.
+    pub fn orientation_deg(records: &[CrackRecord], centre: Vec2) -> Option<f64> {
+        if records.is_empty() {
+            return None;
+        }
+        let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
+        for r in records {
+            let d = Vec2::new(r.x, r.y) - centre;
+            sxx += d.x * d.x;
+            syy += d.y * d.y;
+            sxy += d.x * d.y;
+        }
+        let mut a = 0.5 * libm::atan2(2.0 * sxy, sxx - syy).to_degrees();
+        if a < 0.0 {
+            a += 180.0;
+        }
+        if a >= 180.0 {
+            a -= 180.0;
+        }
+        Some(a)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rec(x: f64, y: f64) -> CrackRecord {
+        CrackRecord {
+            time: 0.0,
+            x,
+            y,
+            length: 1e-4,
+            orientation_deg: 0.0,
+            mode: crate::model::CrackMode::Tensile,
+            contact_type: crate::model::ContactType::SS,
+            energy: 0.0,
+        }
+    }
+
+    #[test]
+    fn orientation_is_the_principal_axis() {
+        let c = Vec2::new(1.0, 1.0);
+        let along_y: Vec<_> = (-5..=5)
+            .map(|k| rec(1.0 + 0.01 * (k % 2) as f64, 1.0 + 0.1 * k as f64))
+            .collect();
+        let a = Hf::orientation_deg(&along_y, c).unwrap();
+        assert!((a - 90.0).abs() < 2.0, "{a}");
+        let diag: Vec<_> = (-5..=5)
+            .map(|k| rec(1.0 + 0.1 * k as f64, 1.0 + 0.1 * k as f64))
+            .collect();
+        let a = Hf::orientation_deg(&diag, c).unwrap();
+        assert!((a - 45.0).abs() < 1e-9, "{a}");
+        assert!(Hf::orientation_deg(&[], c).is_none());
+    }
+}

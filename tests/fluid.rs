@@ -1,0 +1,171 @@
+//! The pore network on real samples: geometry, pressure forces, topology changes, balance.
+#![allow(clippy::field_reassign_with_default)]
+
+use hbsfrac::engine::World;
+use hbsfrac::fluid::network::Vert;
+use hbsfrac::fluid::Fluid;
+use hbsfrac::math::Vec2;
+use hbsfrac::params::Params;
+
+fn sample(sh: f64, size: f64, seed: u64) -> (Params, World, f64) {
+    let mut p = Params::default();
+    p.sample.hydrate_saturation = sh;
+    p.seed = seed;
+    let s = hbsfrac::sample::prepare_bonded(&p, size, size).unwrap();
+    (p, s.world, s.hydrate_saturation)
+}
+
+fn lens(r1: f64, r2: f64, d: f64) -> f64 {
+    if d >= r1 + r2 {
+        return 0.0;
+    }
+    let a1 = ((d * d + r1 * r1 - r2 * r2) / (2.0 * d * r1)).acos();
+    let a2 = ((d * d + r2 * r2 - r1 * r1) / (2.0 * d * r2)).acos();
+    let k = (-d + r1 + r2) * (d + r1 - r2) * (d - r1 + r2) * (d + r1 + r2);
+    r1 * r1 * a1 + r2 * r2 * a2 - 0.5 * k.sqrt()
+}
+
+/// (void + solid, box area) for the network of `f` on `w`: the domains' raw volumes plus the
+/// solid area of the particles in the network (disks minus the overlap lenses and the caps
+/// cut off by the walls).
+fn tiling(f: &Fluid, w: &World) -> (f64, f64) {
+    let void: f64 = f.geom.raw_volume.iter().sum();
+    let mut solid = 0.0;
+    for &(i, j) in &f.edges.pp {
+        let (ri, rj) = (w.p.radius[i as usize], w.p.radius[j as usize]);
+        solid -= lens(ri, rj, (w.p.pos[j as usize] - w.p.pos[i as usize]).norm());
+    }
+    for &(k, i) in &f.edges.pw {
+        let r = w.p.radius[i as usize];
+        let x = Vert::Wall(k, i).pos(w);
+        let h = (x - w.p.pos[i as usize]).norm();
+        solid -= r * r * (h / r).acos() - h * (r * r - h * h).sqrt();
+    }
+    // every particle: those with no network contact float in a domain and displace fluid
+    for i in 0..w.p.len() {
+        solid += std::f64::consts::PI * w.p.radius[i].powi(2);
+    }
+    (void + solid, hbsfrac::sample::box_area(w))
+}
+
+/// The domains tile the box to round-off: this checks the face tracing, the sectors, lenses
+/// and caps at once.
+#[test]
+fn domains_tile_the_box() {
+    let (p, w, sh) = sample(0.4, 2.5e-3, 5);
+    let f = Fluid::new(&w, &p.fluid, sh, None, 0.0).unwrap();
+    let (sum, area) = tiling(&f, &w);
+    assert_eq!(f.topo.orphan_loops, 0);
+    assert!(f.topo.domains() > 50);
+    assert!(
+        (sum - area).abs() < 1e-9 * area,
+        "void + solid = {sum:e} vs box {area:e}"
+    );
+}
+
+/// The same pressure in every domain gives zero net force on each particle, not only on the
+/// whole, and pushes each wall with p times its length.
+#[test]
+fn uniform_pressure_gives_zero_net_force_on_each_particle() {
+    let (mut p, mut w, sh) = sample(0.3, 2.5e-3, 7);
+    p.fluid.boundary = hbsfrac::params::FarBoundary::NoFlow;
+    let mut f = Fluid::new(&w, &p.fluid, sh, None, 0.0).unwrap();
+    let pr = 2.0e6;
+    f.set_uniform_pressure(pr);
+    f.load(&mut w);
+    let mut worst: f64 = 0.0;
+    let mut loaded = 0;
+    for i in 0..w.p.len() {
+        let r = w.p.radius[i];
+        let fi = w.p.ext_force[i].norm();
+        worst = worst.max(fi / (pr * r));
+        if i + 1 < f.topo.part_start.len() && f.topo.part_start[i + 1] > f.topo.part_start[i] {
+            loaded += 1;
+        }
+    }
+    assert!(loaded > 100);
+    assert!(worst < 1e-9, "largest net force / (p r) = {worst:e}");
+    // each wall: p times the wall's length
+    for k in 0..4 {
+        let len = w.wall_length(k);
+        let fw = w.walls[k].ext_force;
+        assert!(
+            (fw - pr * len).abs() < 1e-9 * pr * len,
+            "wall {k}: {fw:e} vs {:e}",
+            pr * len
+        );
+    }
+}
+
+/// Removing contacts merges domains: the fluid content is conserved and the merged pressure is
+/// the volume-weighted mean.
+#[test]
+fn merging_conserves_fluid_mass() {
+    let (mut p, w, sh) = sample(0.3, 2.5e-3, 9);
+    p.fluid.boundary = hbsfrac::params::FarBoundary::NoFlow;
+    // no volume floor: every domain's volume is its true void, so sum(p V) is comparable
+    p.fluid.volume_floor = 1e-9;
+    let mut f = Fluid::new(&w, &p.fluid, sh, None, 0.0).unwrap();
+    // give every domain its own pressure
+    let kf = p.fluid.bulk_modulus;
+    for d in 0..f.dom.len() {
+        let pd = 1e6 * (1.0 + (d % 7) as f64);
+        f.dom.excess[d] = f.dom.volume[d] * pd / kf + (f.dom.volume[d] - f.dom.reference[d]);
+    }
+    f.dom.update_pressures(0.0, kf);
+    let total = |f: &Fluid| -> f64 {
+        (0..f.dom.len())
+            .map(|d| f.dom.reference[d] + f.dom.excess[d])
+            .sum()
+    };
+    let before = total(&f);
+    let n_before = f.dom.len();
+    // drop the network contacts with a surface gap (no lens: the void stays the same space)
+    // in a disk through the middle; the domains on their two sides merge
+    let cx = 0.5 * (w.walls[0].pos + w.walls[1].pos);
+    let cy = 0.5 * (w.walls[2].pos + w.walls[3].pos);
+    let mut edges = f.edges.clone();
+    edges.pp.retain(|&(i, j)| {
+        let (pi, pj) = (w.p.pos[i as usize], w.p.pos[j as usize]);
+        let gap = (pj - pi).norm() - w.p.radius[i as usize] - w.p.radius[j as usize];
+        !(gap > 0.0 && ((pi + pj) * 0.5 - Vec2::new(cx, cy)).norm() < 6e-4)
+    });
+    assert!(
+        edges.pp.len() + 3 <= f.edges.pp.len(),
+        "too few gapped contacts"
+    );
+    let pv_before: f64 = (0..f.dom.len())
+        .map(|d| f.dom.pressure[d] * f.dom.volume[d])
+        .sum();
+    f.rebuild_with(&w, edges);
+    let after = total(&f);
+    assert!(f.dom.len() < n_before);
+    assert!(
+        (after - before).abs() < 1e-12 * before,
+        "content {before:e} -> {after:e}"
+    );
+    // the new network still tiles the box
+    let (sum, area) = tiling(&f, &w);
+    assert!((sum - area).abs() < 1e-9 * area, "{sum:e} vs {area:e}");
+    // sum(p V) = Kf*(sum M - sum V) with the same void: volume-weighted merging keeps it
+    let pv_after: f64 = (0..f.dom.len())
+        .map(|d| f.dom.pressure[d] * f.dom.volume[d])
+        .sum();
+    assert!(
+        (pv_after - pv_before).abs() < 1e-6 * pv_before,
+        "{pv_before:e} -> {pv_after:e}; floored {} extra {:e} of {:e}",
+        f.geom
+            .raw_volume
+            .iter()
+            .zip(&f.geom.volume)
+            .filter(|(r, v)| r < v)
+            .count(),
+        f.geom
+            .raw_volume
+            .iter()
+            .zip(&f.geom.volume)
+            .map(|(r, v)| v - r)
+            .sum::<f64>(),
+        f.geom.volume.iter().sum::<f64>()
+    );
+}
