@@ -22,6 +22,7 @@ fn main() {
             "seed" => p.seed = v.parse().unwrap(),
             "tol" => p.fluid.solver_tolerance = v.parse().unwrap(),
             "af" => p.fluid.aperture_factor = v.parse().unwrap(),
+            "k0" => p.fluid.k0 = v.parse().unwrap(),
             "rate" => p.hf.injection_rate = v.parse().unwrap(),
             "method" => {
                 p.fluid.method = if v == "explicit" {

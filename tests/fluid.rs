@@ -169,3 +169,53 @@ fn merging_conserves_fluid_mass() {
         f.geom.volume.iter().sum::<f64>()
     );
 }
+
+/// Permeability by steady flow across consolidated samples against k0*(1 - Sh)^2.5: the raw
+/// ratio of the a0 formula is reported, one Sh-independent aperture factor is fitted at Sh = 0
+/// (seeds 1, 2), and with it the measured permeability at Sh = 0.5 on other seeds (3, 4) is
+/// within 15 % of the target.
+#[test]
+fn permeability_meets_the_tokyo_target_with_one_factor() {
+    use hbsfrac::fluid::permeability::{fit_factor, measure};
+    let size = 4e-3;
+    let mut raw = Vec::new();
+    for seed in [1, 2] {
+        let mut p = Params::default();
+        p.sample.hydrate_saturation = 0.0;
+        p.seed = seed;
+        raw.extend(measure(&p, size, &[1.0]).unwrap());
+    }
+    for r in &raw {
+        eprintln!(
+            "Sh {:.3} seed {}: a0 {:.3e} m, k {:.3e} vs target {:.3e} (raw ratio {:.3})",
+            r.hydrate_saturation,
+            r.seed,
+            r.initial_aperture_m,
+            r.measured_m2,
+            r.target_m2,
+            r.ratio()
+        );
+        assert!(r.measured_m2 > 0.0 && r.ratio().is_finite());
+    }
+    let f = fit_factor(&raw);
+    eprintln!("fitted aperture factor {f:.4}");
+    assert!(f > 0.2 && f < 5.0, "factor {f}");
+    for seed in [3, 4] {
+        let mut p = Params::default();
+        p.sample.hydrate_saturation = 0.5;
+        p.seed = seed;
+        let m = &measure(&p, size, &[f]).unwrap()[0];
+        eprintln!(
+            "Sh {:.3} seed {seed}: k {:.3e} vs target {:.3e} (ratio {:.3})",
+            m.hydrate_saturation,
+            m.measured_m2,
+            m.target_m2,
+            m.ratio()
+        );
+        assert!(
+            (m.ratio() - 1.0).abs() < 0.15,
+            "Sh 0.5 seed {seed}: measured/target = {:.3}",
+            m.ratio()
+        );
+    }
+}

@@ -9,6 +9,7 @@
 //! the engine's time-step estimate.
 
 pub mod network;
+pub mod permeability;
 pub mod solver;
 
 use crate::engine::World;
@@ -45,6 +46,9 @@ pub struct Fluid {
     pub params: FluidParams,
     /// Initial hydraulic aperture a0 (m) and the aperture-halving normal force F0 (N/m).
     pub a0: f64,
+    /// a0 from the permeability formula taken literally (all apertures equal to a0), for
+    /// reference; `a0` makes the formula hold for the consolidated network's own apertures.
+    pub formula_a0: f64,
     pub f0: f64,
     pub hole_centre: Option<Vec2>,
     /// Injection rate into the hole domain (m^3/s per metre).
@@ -136,29 +140,46 @@ impl Fluid {
                 what: "no domain encloses the injection hole (is the hole ring closed?)".into(),
             });
         }
-        let sum_r2: f64 = w.p.radius.iter().map(|r| r * r).sum();
-        let sum_lp: f64 = topo
-            .pipes
-            .iter()
-            .filter(|p| p.j != u32::MAX)
-            .map(|p| pipe_length(w.p.radius[p.i as usize], Some(w.p.radius[p.j as usize])))
-            .sum();
-        let a0 = params.aperture_factor
-            * initial_aperture(params.k0, sh, params.tokyo_exponent, sum_r2, sum_lp);
         let f0 = if params.f0 > 0.0 {
             params.f0
         } else {
             mean_normal_force(w)
         };
-        if !(a0.is_finite() && a0 > 0.0 && f0.is_finite() && f0 > 0.0) {
+        // the pair pipes of the initial network: (Lp, surface gap, compressive normal force)
+        let mut pp_pipes: Vec<(f64, f64, f64)> = Vec::new();
+        for p in topo.pipes.iter().filter(|p| p.j != u32::MAX) {
+            let (i, j) = (p.i as usize, p.j as usize);
+            let (ri, rj) = (w.p.radius[i], w.p.radius[j]);
+            let gap = (w.p.pos[j] - w.p.pos[i]).norm() - ri - rj;
+            let fnc = w
+                .contacts
+                .binary_search_by(|c| (c.i, c.j).cmp(&(p.i, p.j)))
+                .map(|k| w.contacts[k].fn_ - w.contacts[k].fbn)
+                .unwrap_or(0.0);
+            pp_pipes.push((pipe_length(ri, Some(rj)), gap, fnc));
+        }
+        let sum_r2: f64 = w.p.radius.iter().map(|r| r * r).sum();
+        let sum_lp: f64 = pp_pipes.iter().map(|p| p.0).sum();
+        let k_target = params.k0 * libm::pow(1.0 - sh, params.tokyo_exponent);
+        let formula_a0 = initial_aperture(params.k0, sh, params.tokyo_exponent, sum_r2, sum_lp);
+        if !(formula_a0.is_finite() && formula_a0 > 0.0 && f0.is_finite() && f0 > 0.0) {
             return Err(Error::NotConverged {
                 stage: "pore network".into(),
-                what: format!("initial aperture a0 = {a0:e} or F0 = {f0:e} is not positive"),
+                what: format!(
+                    "initial aperture a0 = {formula_a0:e} or F0 = {f0:e} is not positive"
+                ),
             });
         }
+        // a0 such that the consolidated network's compressed apertures satisfy the
+        // permeability formula, sum Lp*(a0*F0/(Fn + F0))^3 = 12*pi*k*sum r^2 (the surface
+        // gaps of pairs bonded apart are left out: they add to a0, not scale it)
+        let a0 = params.aperture_factor
+            * consolidated_aperture(&pp_pipes, f0, 12.0 * std::f64::consts::PI * k_target * sum_r2)
+                .unwrap_or(formula_a0);
         let mut f = Fluid {
             params: params.clone(),
             a0,
+            formula_a0,
             f0,
             hole_centre,
             rate,
@@ -659,6 +680,47 @@ impl Fluid {
         self.reference.clone_from(&self.dom.reference);
         self.excess.clone_from(&self.dom.excess);
     }
+}
+
+/// Solve `sum Lp*a_i(a0)^3 = target` for a0, with the compressed law
+/// `a_i = a0*F0/(max(Fn_i, 0) + F0)` (monotone in a0): Newton, safeguarded by bisection.
+pub fn consolidated_aperture(pipes: &[(f64, f64, f64)], f0: f64, target: f64) -> Option<f64> {
+    if pipes.is_empty() || !(target > 0.0) {
+        return None;
+    }
+    let g = |a0: f64| -> (f64, f64) {
+        let (mut v, mut dv) = (0.0, 0.0);
+        for &(lp, _gap, fnc) in pipes {
+            let a = aperture(a0, f0, -1.0, fnc);
+            let da = a / a0;
+            v += lp * a * a * a;
+            dv += 3.0 * lp * a * a * da;
+        }
+        (v - target, dv)
+    };
+    let sum_lp: f64 = pipes.iter().map(|p| p.0).sum();
+    let (mut lo, mut hi) = (0.0f64, libm::cbrt(target / sum_lp) * 64.0);
+    if g(hi).0 < 0.0 {
+        return None;
+    }
+    let mut a = libm::cbrt(target / sum_lp);
+    for _ in 0..200 {
+        let (v, dv) = g(a);
+        if v.abs() <= 1e-13 * target {
+            return Some(a);
+        }
+        if v > 0.0 {
+            hi = a;
+        } else {
+            lo = a;
+        }
+        let mut next = a - v / dv;
+        if !(next > lo && next < hi) {
+            next = 0.5 * (lo + hi);
+        }
+        a = next;
+    }
+    Some(a)
 }
 
 /// Mean compressive normal force over the touching contacts (N per metre).
