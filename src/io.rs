@@ -97,8 +97,120 @@ pub fn write_outputs(dir: &Path, sim: &Simulation, summary: &Summary) -> Result<
                 let w = h.cfg.ae_window;
                 let _ = writeln!(a, "{:e},{:e},{}", k as f64 * w, (k + 1) as f64 * w, n);
             }
-            return write(&dir.join("ae.csv"), &a);
+            write(&dir.join("ae.csv"), &a)?;
+            write(&dir.join("network.vtk"), &vtk_network(sim, h))?;
+            write(&dir.join("particles.vtk"), &vtk_particles(sim))?;
+            return write(&dir.join("cracks.vtk"), &vtk_cracks(sim));
         }
     }
     write(&dir.join("curve.csv"), &s)
+}
+
+/// Legacy-VTK polydata of the particles (points with radius, kind, displacement-free), for
+/// ParaView: glyph the points with spheres scaled by `radius`.
+pub fn vtk_particles(sim: &Simulation) -> String {
+    let p = &sim.world.p;
+    let mut s =
+        String::from("# vtk DataFile Version 3.0\nhbsfrac particles\nASCII\nDATASET POLYDATA\n");
+    let _ = writeln!(s, "POINTS {} double", p.len());
+    for x in &p.pos {
+        let _ = writeln!(s, "{:e} {:e} 0", x.x, x.y);
+    }
+    let _ = writeln!(s, "VERTICES {} {}", p.len(), 2 * p.len());
+    for i in 0..p.len() {
+        let _ = writeln!(s, "1 {i}");
+    }
+    let _ = writeln!(
+        s,
+        "POINT_DATA {}\nSCALARS radius double 1\nLOOKUP_TABLE default",
+        p.len()
+    );
+    for r in &p.radius {
+        let _ = writeln!(s, "{r:e}");
+    }
+    s.push_str("SCALARS hydrate int 1\nLOOKUP_TABLE default\n");
+    for k in &p.kind {
+        let _ = writeln!(s, "{}", (*k == crate::model::Kind::Hydrate) as i32);
+    }
+    s
+}
+
+/// Legacy-VTK points of the microcracks with their mode (0 tensile, 1 shear), contact type
+/// (0 s_s, 1 s_h, 2 h_h) and time.
+pub fn vtk_cracks(sim: &Simulation) -> String {
+    let r = &sim.monitor.records;
+    let mut s =
+        String::from("# vtk DataFile Version 3.0\nhbsfrac microcracks\nASCII\nDATASET POLYDATA\n");
+    let _ = writeln!(s, "POINTS {} double", r.len());
+    for c in r {
+        let _ = writeln!(s, "{:e} {:e} 0", c.x, c.y);
+    }
+    let _ = writeln!(s, "VERTICES {} {}", r.len(), 2 * r.len());
+    for i in 0..r.len() {
+        let _ = writeln!(s, "1 {i}");
+    }
+    let _ = writeln!(
+        s,
+        "POINT_DATA {}\nSCALARS mode int 1\nLOOKUP_TABLE default",
+        r.len()
+    );
+    for c in r {
+        let _ = writeln!(s, "{}", (c.mode == crate::model::CrackMode::Shear) as i32);
+    }
+    s.push_str("SCALARS contact_type int 1\nLOOKUP_TABLE default\n");
+    for c in r {
+        let t = match c.contact_type {
+            crate::model::ContactType::SS => 0,
+            crate::model::ContactType::SH => 1,
+            crate::model::ContactType::HH => 2,
+        };
+        let _ = writeln!(s, "{t}");
+    }
+    s.push_str("SCALARS time_s double 1\nLOOKUP_TABLE default\n");
+    for c in r {
+        let _ = writeln!(s, "{:e}", c.time);
+    }
+    s
+}
+
+/// Legacy-VTK polygons of the pore network's domains (their loops of vertices), with the
+/// pressure, volume and drained flag as cell data.
+pub fn vtk_network(sim: &Simulation, h: &crate::scenes::Hf) -> String {
+    let f = &h.fluid;
+    let t = &f.topo;
+    let w = &sim.world;
+    let nd = t.domains();
+    let np = t.entries.len();
+    let mut s =
+        String::from("# vtk DataFile Version 3.0\nhbsfrac pore network\nASCII\nDATASET POLYDATA\n");
+    let _ = writeln!(s, "POINTS {np} double");
+    for e in &t.entries {
+        let x = e.v.pos(w);
+        let _ = writeln!(s, "{:e} {:e} 0", x.x, x.y);
+    }
+    let _ = writeln!(s, "POLYGONS {} {}", nd, nd + np);
+    for d in 0..nd {
+        let (a, b) = (t.start[d] as usize, t.start[d + 1] as usize);
+        let _ = write!(s, "{}", b - a);
+        for k in a..b {
+            let _ = write!(s, " {k}");
+        }
+        s.push('\n');
+    }
+    let _ = writeln!(
+        s,
+        "CELL_DATA {nd}\nSCALARS pressure_pa double 1\nLOOKUP_TABLE default"
+    );
+    for d in 0..nd {
+        let _ = writeln!(s, "{:e}", f.dom.pressure[d]);
+    }
+    s.push_str("SCALARS volume_m3 double 1\nLOOKUP_TABLE default\n");
+    for d in 0..nd {
+        let _ = writeln!(s, "{:e}", f.dom.volume[d]);
+    }
+    s.push_str("SCALARS drained int 1\nLOOKUP_TABLE default\n");
+    for d in 0..nd {
+        let _ = writeln!(s, "{}", f.dom.drained[d] as i32);
+    }
+    s
 }

@@ -20,3 +20,4 @@ pub mod simulation;
 pub use params::SceneKind;
 pub use simulation::{RunOptions, Simulation, Summary};
 pub mod bench;
+pub mod study;

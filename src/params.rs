@@ -400,7 +400,9 @@ impl Default for FluidParams {
         FluidParams {
             k0: 1e-13,
             tokyo_exponent: 2.5,
-            aperture_factor: 1.0,
+            // fitted at Sh = 0 (measured/target 0.12-0.13 at factor 1 on 4 and 6 mm samples,
+            // seeds 1 and 3; docs/fluid.md)
+            aperture_factor: 2.0,
             viscosity: 1e-3,
             bulk_modulus: 2.2e9,
             kf_scale: 1.0,
@@ -461,9 +463,9 @@ impl Default for HfParams {
             hole_crack_distance: 4.0e-4,
             after_breakdown: 2.0e-3,
             extent_fraction: 0.8,
-            t_max: 0.5,
+            t_max: 0.02,
             record_interval: 1.0e-5,
-            density_scaling: false,
+            density_scaling: true,
         }
     }
 }
@@ -485,15 +487,21 @@ pub struct Params {
     pub preset: Preset,
 }
 
-/// Accuracy presets: named sets of the numerical knobs (SPEC section 6).
+/// Accuracy presets: named sets of the numerical knobs (SPEC section 6); the physics is
+/// untouched. Their costs and errors against the reference are measured in
+/// docs/performance.md.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum Preset {
-    /// The reference numerics: true fluid bulk modulus, no density scaling while injecting.
+    /// Density scaling while injecting (the loading is quasi-static up to breakdown), the
+    /// true fluid bulk modulus, solver tolerance 1e-10.
     #[default]
-    Accurate,
-    /// Density scaling while injecting (quasi-static loading); its error is measured in
-    /// docs/performance.md.
+    Default,
+    /// No density scaling: the reference the others are measured against (slow: the time
+    /// step is set by the lightest hydrate disks and the fluid's stiffness).
+    Reference,
+    /// Density scaling and Kf scaled by 0.01 (lifts the fluid-stiffness limit on the time
+    /// step about five-fold), solver tolerance 1e-7.
     Fast,
 }
 
@@ -501,23 +509,32 @@ impl std::str::FromStr for Preset {
     type Err = Error;
     fn from_str(s: &str) -> Result<Self> {
         match s {
-            "accurate" => Ok(Preset::Accurate),
+            "default" => Ok(Preset::Default),
+            "reference" => Ok(Preset::Reference),
             "fast" => Ok(Preset::Fast),
-            other => Err(Error::param("preset", other, "one of: accurate, fast")),
+            other => Err(Error::param(
+                "preset",
+                other,
+                "one of: default, reference, fast",
+            )),
         }
     }
 }
 
 impl Params {
-    /// Set the numerical knobs of a preset (the physics is untouched).
+    /// Set the numerical knobs of a preset.
     pub fn apply_preset(&mut self, p: Preset) {
         self.preset = p;
+        let d = Params::default();
+        self.hf.density_scaling = d.hf.density_scaling;
+        self.fluid.kf_scale = d.fluid.kf_scale;
+        self.fluid.solver_tolerance = d.fluid.solver_tolerance;
         match p {
-            Preset::Accurate => {
-                self.hf.density_scaling = false;
-            }
+            Preset::Default => {}
+            Preset::Reference => self.hf.density_scaling = false,
             Preset::Fast => {
-                self.hf.density_scaling = true;
+                self.fluid.kf_scale = 0.01;
+                self.fluid.solver_tolerance = 1e-7;
             }
         }
     }

@@ -158,3 +158,115 @@ fn print_params_shows_the_resolved_set() {
     assert_eq!(v["sample"]["install_stress"], 2e5);
     assert_eq!(v["material"]["flat_joint"]["tensile_strength"], 1.5e6);
 }
+
+/// `hbsfrac run --scene hf` with the study flags writes every output with the keys the
+/// summary promises; a run ended by t_max is reported as such.
+#[test]
+fn hf_run_writes_its_outputs() {
+    let out = tmp("hf");
+    let st = bin()
+        .args(["run", "--scene", "hf", "--sh", "0.3", "--seed", "2"])
+        .args(["--sigma-x", "1e6", "--sigma-y", "2e6", "--rate", "1e-4"])
+        .args(["--width", "3e-3", "--height", "3e-3", "--t-max", "2e-4"])
+        .args(["--preset", "default", "--quiet", "--out"])
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let a = summary(&out);
+    for key in [
+        "scene",
+        "params",
+        "seed",
+        "breakdown",
+        "breakdown_pressure_pa",
+        "breakdown_time_s",
+        "cracks",
+        "fracture_extent_m",
+        "fracture_orientation_deg",
+        "injected_volume_m3",
+        "particles",
+        "steps",
+        "wall_time_s",
+    ] {
+        assert!(a.get(key).is_some(), "summary lacks {key}");
+    }
+    assert_eq!(a["scene"], "hf");
+    assert_eq!(a["end_reason"], "t-max");
+    assert_eq!(a["params"]["hf"]["sigma_y"], 2e6);
+    assert_eq!(a["params"]["hf"]["injection_rate"], 1e-4);
+    let inj = a["injected_volume_m3"].as_f64().unwrap();
+    let t = a["injection_time_s"].as_f64().unwrap();
+    // the injection time is the world clock minus its value at the start (round-off ~1e-9)
+    assert!((inj - 1e-4 * t).abs() < 1e-6 * inj, "{inj} vs {}", 1e-4 * t);
+    let ts = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+    let head = ts.lines().next().unwrap();
+    for col in [
+        "time_s",
+        "injection_pressure_pa",
+        "injected_volume_m3",
+        "cracks_tensile",
+        "cracks_hh",
+        "ae",
+    ] {
+        assert!(head.split(',').any(|c| c == col), "timeseries lacks {col}");
+    }
+    assert!(ts.lines().count() > 10);
+    for f in [
+        "cracks.csv",
+        "ae.csv",
+        "particles.vtk",
+        "cracks.vtk",
+        "network.vtk",
+    ] {
+        let text = std::fs::read_to_string(out.join(f)).unwrap();
+        if f.ends_with(".vtk") {
+            assert!(text.starts_with("# vtk DataFile Version 3.0"), "{f}");
+        }
+    }
+}
+
+/// `hbsfrac study rate` runs its three runs and writes study.csv with the promised columns,
+/// one row per run.
+#[test]
+fn study_writes_one_row_per_run() {
+    let out = tmp("study");
+    let st = bin()
+        .args(["study", "rate", "--seeds", "1", "--jobs", "2"])
+        .args(["--width", "3e-3", "--height", "3e-3", "--t-max", "5e-5"])
+        .arg("--out")
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let csv = std::fs::read_to_string(out.join("study.csv")).unwrap();
+    let mut lines = csv.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    for col in [
+        "hydrate_saturation",
+        "sigma_x_pa",
+        "sigma_y_pa",
+        "injection_rate_m3s",
+        "seed",
+        "breakdown",
+        "breakdown_pressure_pa",
+        "cracks_total",
+        "cracks_tensile",
+        "cracks_shear",
+        "cracks_ss",
+        "cracks_sh",
+        "cracks_hh",
+        "fracture_extent_m",
+    ] {
+        assert!(head.contains(&col), "study.csv lacks {col}");
+    }
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 3);
+    let qi = head
+        .iter()
+        .position(|c| *c == "injection_rate_m3s")
+        .unwrap();
+    let rates: Vec<f64> = rows.iter().map(|r| r[qi].parse().unwrap()).collect();
+    assert_eq!(rates, vec![1e-7, 5e-7, 1e-6]);
+    assert!(out.join("study.md").exists());
+}

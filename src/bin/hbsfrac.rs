@@ -25,8 +25,33 @@ enum Cmd {
     Run(RunArgs),
     /// Brazilian tensile strength against hydrate saturation over several seeds.
     Calibrate(CalArgs),
+    /// One of the paper's parameter studies (saturation, stress, rate), runs in parallel.
+    Study(StudyArgs),
     /// Benchmarks (numbers for docs/, not tests).
     Bench(BenchArgs),
+}
+
+#[derive(Args)]
+#[command(allow_negative_numbers = true)]
+struct StudyArgs {
+    /// saturation, stress or rate.
+    which: String,
+    #[command(flatten)]
+    p: ParamArgs,
+    /// Seeds per point (1..=N).
+    #[arg(long, default_value_t = 1)]
+    seeds: u64,
+    #[arg(long, default_value = "out/study")]
+    out: PathBuf,
+    /// Runs in parallel (0 = one per core); each run uses one thread.
+    #[arg(long, default_value_t = 0)]
+    jobs: usize,
+    /// Tensile strength against Sh for the Kirsch form, sigma_t = a*exp(b*Sh) (Pa): the
+    /// model's own Brazilian fit (docs/calibration.md).
+    #[arg(long, default_value_t = 0.569e6)]
+    sigma_t_a: f64,
+    #[arg(long, default_value_t = 1.815)]
+    sigma_t_b: f64,
 }
 
 #[derive(Args, Clone, Default)]
@@ -34,7 +59,7 @@ struct ParamArgs {
     /// Scene: hf (hydraulic fracturing, the default), brazilian or biaxial.
     #[arg(long)]
     scene: Option<String>,
-    /// Accuracy preset: accurate (the default) or fast (see docs/performance.md).
+    /// Numerical preset: default, reference or fast (see docs/performance.md).
     #[arg(long)]
     preset: Option<String>,
     /// hf: in-situ stress on the walls normal to x (Pa).
@@ -330,6 +355,40 @@ fn print_table(s: &Summary) {
             }
         );
     }
+    if let Some(h) = &s.hf {
+        println!(
+            "in-situ stress        sigma_x {:.3} MPa, sigma_y {:.3} MPa; Q {:e} m^3/s",
+            s.params.hf.sigma_x / 1e6,
+            s.params.hf.sigma_y / 1e6,
+            s.params.hf.injection_rate
+        );
+        match (h.breakdown_pressure_pa, h.breakdown_time_s) {
+            (Some(pb), Some(tb)) => println!(
+                "breakdown             yes: Pb {:.4} MPa at t = {:.4e} s",
+                pb / 1e6,
+                tb
+            ),
+            _ => println!(
+                "breakdown             no (peak injection pressure {:.4} MPa)",
+                h.peak_pressure_pa / 1e6
+            ),
+        }
+        println!(
+            "injection             {:.4e} s, {:.4e} m^3 injected, end: {:?}",
+            h.injection_time_s, h.injected_volume_m3, h.end_reason
+        );
+        println!(
+            "fracture              extent {:.4} mm, orientation {}",
+            h.fracture_extent_m * 1e3,
+            h.fracture_orientation_deg
+                .map(|a| format!("{a:.1} deg from x"))
+                .unwrap_or_else(|| "-".into())
+        );
+        println!(
+            "fluid balance         {:.2e} relative (stored {:.4e}, drained {:.4e} m^3)",
+            h.fluid_balance_error, h.stored_volume_m3, h.drained_volume_m3
+        );
+    }
     let c = &s.cracks;
     println!(
         "cracks                {} ({} tensile, {} shear; s_s {}, s_h {}, h_h {})",
@@ -350,10 +409,12 @@ fn cmd_run(a: RunArgs) -> Result<(), Error> {
     hbsfrac::io::write_outputs(&a.out, &sim, &s)?;
     if !a.quiet {
         print_table(&s);
-        println!(
-            "wrote {}/summary.json, cracks.csv, curve.csv",
-            a.out.display()
-        );
+        let files = if s.hf.is_some() {
+            "summary.json, timeseries.csv, ae.csv, cracks.csv, particles.vtk, cracks.vtk, network.vtk"
+        } else {
+            "summary.json, cracks.csv, curve.csv"
+        };
+        println!("wrote {}/{files}", a.out.display());
     }
     Ok(())
 }
@@ -368,51 +429,27 @@ fn cmd_calibrate(a: CalArgs) -> Result<(), Error> {
         .iter()
         .flat_map(|&sh| (1..=a.seeds).map(move |seed| (sh, seed)))
         .collect();
-    let workers = if a.jobs == 0 {
-        std::thread::available_parallelism()
-            .map(|n| n.get())
-            .unwrap_or(1)
-    } else {
-        a.jobs
-    };
-    // plain worker threads take jobs from a shared counter: a rayon pool would start further
-    // jobs while one waits on its own simulation's pool, running them all at once
-    let o = opts(&a.p);
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    type Slot = std::sync::Mutex<Option<Result<(f64, u64, Summary), Error>>>;
-    let slots: Vec<Slot> = jobs.iter().map(|_| std::sync::Mutex::new(None)).collect();
-    std::thread::scope(|scope| {
-        for _ in 0..workers.min(jobs.len()).max(1) {
-            scope.spawn(|| loop {
-                let k = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-                if k >= jobs.len() {
-                    break;
-                }
-                let (sh, seed) = jobs[k];
-                let r = (|| {
-                    let mut p = base.clone();
-                    p.sample.hydrate_saturation = sh;
-                    p.seed = seed;
-                    p.numerics.threads = 1;
-                    p.validate()?;
-                    let (sim, s) = run_one(p, &o, true)?;
-                    let dir = a.out.join(format!("sh{sh}_seed{seed}"));
-                    hbsfrac::io::write_outputs(&dir, &sim, &s)?;
-                    eprintln!(
-                        "Sh = {sh}, seed {seed}: sigma_t = {:.4} MPa ({} cracks, {:.0} s)",
-                        s.tensile_strength_pa.unwrap_or(f64::NAN) / 1e6,
-                        s.cracks.total,
-                        s.wall_time_s
-                    );
-                    Ok((sh, seed, s))
-                })();
-                *slots[k].lock().unwrap() = Some(r);
-            });
-        }
+    let named: Vec<(String, Params)> = jobs
+        .iter()
+        .map(|&(sh, seed)| {
+            let mut p = base.clone();
+            p.sample.hydrate_saturation = sh;
+            p.seed = seed;
+            (format!("sh{sh}_seed{seed}"), p)
+        })
+        .collect();
+    let results = run_jobs(named, &opts(&a.p), &a.out, a.jobs, |name, s| {
+        eprintln!(
+            "{name}: sigma_t = {:.4} MPa ({} cracks, {:.0} s)",
+            s.tensile_strength_pa.unwrap_or(f64::NAN) / 1e6,
+            s.cracks.total,
+            s.wall_time_s
+        )
     });
-    let results: Vec<Result<(f64, u64, Summary), Error>> = slots
+    let results: Vec<Result<(f64, u64, Summary), Error>> = results
         .into_iter()
-        .map(|m| m.into_inner().unwrap().expect("every job ran"))
+        .zip(&jobs)
+        .map(|(r, &(sh, seed))| r.map(|s| (sh, seed, s)))
         .collect();
     let mut rows = Vec::new();
     let mut csv = String::from("hydrate_saturation,seed,measured_sh,porosity,particles,tensile_strength_pa,cracks,cracks_tensile,cracks_shear,prep_cracks,wall_time_s\n");
@@ -477,6 +514,183 @@ fn cmd_calibrate(a: CalArgs) -> Result<(), Error> {
     Ok(())
 }
 
+/// Run `jobs` (name, parameters) on worker threads, one thread per run (a run's numbers do
+/// not depend on it), writing each run's outputs into `out/name`. Results in job order.
+fn run_jobs(
+    jobs: Vec<(String, Params)>,
+    o: &RunOptions,
+    out: &std::path::Path,
+    workers: usize,
+    report: impl Fn(&str, &Summary) + Sync,
+) -> Vec<Result<Summary, Error>> {
+    let workers = if workers == 0 {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    } else {
+        workers
+    };
+    // plain worker threads take jobs from a shared counter: a rayon pool would start further
+    // jobs while one waits on its own simulation's pool, running them all at once
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    type Slot = std::sync::Mutex<Option<Result<Summary, Error>>>;
+    let slots: Vec<Slot> = jobs.iter().map(|_| std::sync::Mutex::new(None)).collect();
+    std::thread::scope(|scope| {
+        for _ in 0..workers.min(jobs.len()).max(1) {
+            scope.spawn(|| loop {
+                let k = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                if k >= jobs.len() {
+                    break;
+                }
+                let (name, p) = &jobs[k];
+                let r = (|| {
+                    let mut p = p.clone();
+                    p.numerics.threads = 1;
+                    p.validate()?;
+                    let (sim, s) = run_one(p, o, true)?;
+                    hbsfrac::io::write_outputs(&out.join(name), &sim, &s)?;
+                    report(name, &s);
+                    Ok(s)
+                })();
+                *slots[k].lock().unwrap() = Some(r);
+            });
+        }
+    });
+    slots
+        .into_iter()
+        .map(|m| m.into_inner().unwrap().expect("every job ran"))
+        .collect()
+}
+
+fn cmd_study(a: StudyArgs) -> Result<(), Error> {
+    use hbsfrac::study::{fit_exponential, fit_linear3, kirsch, Row, Study};
+    let which: Study = a.which.parse()?;
+    let base = resolve(&a.p)?;
+    std::fs::create_dir_all(&a.out).map_err(|e| Error::io(a.out.display().to_string(), e))?;
+    let runs = which.runs(&base, a.seeds);
+    let named: Vec<(String, Params)> = runs
+        .into_iter()
+        .map(|p| {
+            (
+                format!(
+                    "sh{}_sx{:e}_sy{:e}_q{:e}_seed{}",
+                    p.sample.hydrate_saturation,
+                    p.hf.sigma_x,
+                    p.hf.sigma_y,
+                    p.hf.injection_rate,
+                    p.seed
+                ),
+                p,
+            )
+        })
+        .collect();
+    eprintln!("{} study: {} runs", which.name(), named.len());
+    let results = run_jobs(
+        named,
+        &opts(&a.p),
+        &a.out.join("runs"),
+        a.jobs,
+        |name, s| {
+            let h = s.hf.as_ref().unwrap();
+            eprintln!(
+                "{name}: breakdown {} Pb {} ({} cracks, {:.0} s)",
+                h.breakdown,
+                h.breakdown_pressure_pa
+                    .map(|v| format!("{:.4} MPa", v / 1e6))
+                    .unwrap_or("-".into()),
+                s.cracks.total,
+                s.wall_time_s
+            )
+        },
+    );
+    let mut rows = Vec::new();
+    for r in results {
+        rows.push(Row::of(&r?));
+    }
+    let mut csv = String::from(Row::HEADER);
+    csv.push('\n');
+    for r in &rows {
+        csv.push_str(&r.csv());
+        csv.push('\n');
+    }
+    std::fs::write(a.out.join("study.csv"), &csv).map_err(|e| Error::io("study.csv", e))?;
+    // fits over the runs that broke down
+    let broke: Vec<&Row> = rows.iter().filter(|r| r.breakdown).collect();
+    let sigma_t = |sh: f64| a.sigma_t_a * (a.sigma_t_b * sh).exp();
+    let mut md = format!(
+        "# {} study\n\n{} runs, {} broke down.\n\n",
+        which.name(),
+        rows.len(),
+        broke.len()
+    );
+    md.push_str("| Sh | sigma_x (MPa) | sigma_y (MPa) | Q (m^3/s) | seed | breakdown | Pb (MPa) | Kirsch (MPa) | cracks | tensile | shear | s_s | s_h | h_h | extent (mm) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    for r in &rows {
+        md.push_str(&format!(
+            "| {} | {} | {} | {:e} | {} | {} | {} | {:.3} | {} | {} | {} | {} | {} | {} | {:.3} |\n",
+            r.hydrate_saturation,
+            r.sigma_x_pa / 1e6,
+            r.sigma_y_pa / 1e6,
+            r.injection_rate_m3s,
+            r.seed,
+            r.breakdown,
+            r.breakdown_pressure_pa
+                .map(|v| format!("{:.3}", v / 1e6))
+                .unwrap_or("-".into()),
+            kirsch(sigma_t(r.measured_saturation), r.sigma_x_pa, r.sigma_y_pa) / 1e6,
+            r.cracks_total,
+            r.cracks_tensile,
+            r.cracks_shear,
+            r.cracks_ss,
+            r.cracks_sh,
+            r.cracks_hh,
+            r.fracture_extent_m * 1e3
+        ));
+    }
+    let pts: Vec<(f64, f64)> = broke
+        .iter()
+        .map(|r| (r.measured_saturation, r.breakdown_pressure_pa.unwrap()))
+        .collect();
+    match fit_exponential(&pts) {
+        Some((fa, fb)) if which == Study::Saturation => md.push_str(&format!(
+            "\nFit: Pb = {:.4} MPa * exp({:.4} * Sh)\n",
+            fa / 1e6,
+            fb
+        )),
+        _ => {}
+    }
+    let kp: Vec<([f64; 3], f64)> = broke
+        .iter()
+        .map(|r| {
+            let (s1, s2) = if r.sigma_x_pa >= r.sigma_y_pa {
+                (r.sigma_x_pa, r.sigma_y_pa)
+            } else {
+                (r.sigma_y_pa, r.sigma_x_pa)
+            };
+            (
+                [sigma_t(r.measured_saturation), s1, s2],
+                r.breakdown_pressure_pa.unwrap(),
+            )
+        })
+        .collect();
+    match fit_linear3(&kp) {
+        Some(c) => md.push_str(&format!(
+            "\nFit: Pb = {:.4}*sigma_t + {:.4}*sigma_1 + {:.4}*sigma_2 (classical Kirsch: 1, -1, 3)\n",
+            c[0], c[1], c[2]
+        )),
+        None => md.push_str(
+            "\nKirsch-form fit: not determined by this study alone (sigma_t, sigma_1 and sigma_2 do not vary independently over its runs that broke down)\n",
+        ),
+    }
+    md.push_str(&format!(
+        "\nsigma_t(Sh) = {:.4} MPa * exp({:.4} * Sh), the model's Brazilian calibration (docs/calibration.md)\n",
+        a.sigma_t_a / 1e6,
+        a.sigma_t_b
+    ));
+    std::fs::write(a.out.join("study.md"), &md).map_err(|e| Error::io("study.md", e))?;
+    println!("{md}");
+    Ok(())
+}
+
 /// Least-squares fit of ln(y) = ln(a) + b*x.
 fn exp_fit(pts: &[(f64, f64)]) -> (f64, f64) {
     let n = pts.len() as f64;
@@ -515,6 +729,7 @@ fn main() -> ExitCode {
         }),
         Some(Cmd::Run(a)) => cmd_run(a),
         Some(Cmd::Calibrate(a)) => cmd_calibrate(a),
+        Some(Cmd::Study(a)) => cmd_study(a),
         Some(Cmd::Bench(a)) => cmd_bench(a),
     };
     match r {

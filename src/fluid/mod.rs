@@ -174,8 +174,12 @@ impl Fluid {
         // permeability formula, sum Lp*(a0*F0/(Fn + F0))^3 = 12*pi*k*sum r^2 (the surface
         // gaps of pairs bonded apart are left out: they add to a0, not scale it)
         let a0 = params.aperture_factor
-            * consolidated_aperture(&pp_pipes, f0, 12.0 * std::f64::consts::PI * k_target * sum_r2)
-                .unwrap_or(formula_a0);
+            * consolidated_aperture(
+                &pp_pipes,
+                f0,
+                12.0 * std::f64::consts::PI * k_target * sum_r2,
+            )
+            .unwrap_or(formula_a0);
         let mut f = Fluid {
             params: params.clone(),
             a0,
@@ -685,7 +689,7 @@ impl Fluid {
 /// Solve `sum Lp*a_i(a0)^3 = target` for a0, with the compressed law
 /// `a_i = a0*F0/(max(Fn_i, 0) + F0)` (monotone in a0): Newton, safeguarded by bisection.
 pub fn consolidated_aperture(pipes: &[(f64, f64, f64)], f0: f64, target: f64) -> Option<f64> {
-    if pipes.is_empty() || !(target > 0.0) {
+    if pipes.is_empty() || target.is_nan() || target <= 0.0 {
         return None;
     }
     let g = |a0: f64| -> (f64, f64) {

@@ -33,7 +33,13 @@ pub fn measure(params: &Params, size: f64, factors: &[f64]) -> Result<Vec<Permea
     let sh = s.hydrate_saturation;
     let mut w = s.world;
     let mut mon = CrackMonitor::default();
-    sample::consolidate(&mut w, params, params.hf.sigma_x, params.hf.sigma_y, &mut mon)?;
+    sample::consolidate(
+        &mut w,
+        params,
+        params.hf.sigma_x,
+        params.hf.sigma_y,
+        &mut mon,
+    )?;
     w.refresh_contact_forces();
     let mut out = Vec::new();
     for &f in factors {

@@ -1,0 +1,263 @@
+//! The paper's three parameter studies (SPEC section 4): the runs, one row per run, and the
+//! fits of the breakdown pressure.
+
+use crate::params::Params;
+use crate::simulation::Summary;
+use serde::Serialize;
+
+/// Which study.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Study {
+    Saturation,
+    Stress,
+    Rate,
+}
+
+impl std::str::FromStr for Study {
+    type Err = crate::Error;
+    fn from_str(s: &str) -> crate::Result<Self> {
+        match s {
+            "saturation" => Ok(Study::Saturation),
+            "stress" => Ok(Study::Stress),
+            "rate" => Ok(Study::Rate),
+            other => Err(crate::Error::param(
+                "study",
+                other,
+                "one of: saturation, stress, rate",
+            )),
+        }
+    }
+}
+
+impl Study {
+    pub fn name(self) -> &'static str {
+        match self {
+            Study::Saturation => "saturation",
+            Study::Stress => "stress",
+            Study::Rate => "rate",
+        }
+    }
+
+    /// The runs of the study on top of `base` (hf scene), seeds 1..=seeds.
+    pub fn runs(self, base: &Params, seeds: u64) -> Vec<Params> {
+        // (Sh, sigma_x, sigma_y, Q) of each point
+        let points: Vec<(f64, f64, f64, f64)> = match self {
+            Study::Saturation => [0.0, 0.25, 0.35, 0.45, 0.55, 0.65]
+                .iter()
+                .map(|&sh| (sh, 1e6, 2.5e6, 5e-7))
+                .collect(),
+            Study::Stress => [1e6, 2.5e6, 5e6]
+                .iter()
+                .map(|&sx| (0.55, sx, 2.5e6, 5e-7))
+                .collect(),
+            Study::Rate => [1e-7, 5e-7, 1e-6]
+                .iter()
+                .map(|&q| (0.55, 1e6, 2.5e6, q))
+                .collect(),
+        };
+        let mut out = Vec::new();
+        for &(sh, sx, sy, q) in &points {
+            for seed in 1..=seeds {
+                let mut p = base.clone();
+                p.scene = crate::SceneKind::Hf;
+                p.sample.hydrate_saturation = sh;
+                p.hf.sigma_x = sx;
+                p.hf.sigma_y = sy;
+                p.hf.injection_rate = q;
+                p.seed = seed;
+                out.push(p);
+            }
+        }
+        out
+    }
+}
+
+/// One row of study.csv.
+#[derive(Clone, Debug, Serialize)]
+pub struct Row {
+    pub hydrate_saturation: f64,
+    pub measured_saturation: f64,
+    pub sigma_x_pa: f64,
+    pub sigma_y_pa: f64,
+    pub injection_rate_m3s: f64,
+    pub seed: u64,
+    pub breakdown: bool,
+    pub breakdown_pressure_pa: Option<f64>,
+    pub breakdown_time_s: Option<f64>,
+    pub peak_pressure_pa: f64,
+    pub cracks_total: u64,
+    pub cracks_tensile: u64,
+    pub cracks_shear: u64,
+    pub cracks_ss: u64,
+    pub cracks_sh: u64,
+    pub cracks_hh: u64,
+    pub fracture_extent_m: f64,
+    pub fracture_orientation_deg: Option<f64>,
+    pub end_reason: String,
+    pub steps: u64,
+    pub wall_time_s: f64,
+}
+
+impl Row {
+    pub fn of(s: &Summary) -> Row {
+        let h = s.hf.as_ref().expect("an hf summary");
+        let c = &s.cracks;
+        Row {
+            hydrate_saturation: s.params.sample.hydrate_saturation,
+            measured_saturation: s.sample.hydrate_saturation,
+            sigma_x_pa: s.params.hf.sigma_x,
+            sigma_y_pa: s.params.hf.sigma_y,
+            injection_rate_m3s: s.params.hf.injection_rate,
+            seed: s.seed,
+            breakdown: h.breakdown,
+            breakdown_pressure_pa: h.breakdown_pressure_pa,
+            breakdown_time_s: h.breakdown_time_s,
+            peak_pressure_pa: h.peak_pressure_pa,
+            cracks_total: c.total,
+            cracks_tensile: c.tensile,
+            cracks_shear: c.shear,
+            cracks_ss: c.ss,
+            cracks_sh: c.sh,
+            cracks_hh: c.hh,
+            fracture_extent_m: h.fracture_extent_m,
+            fracture_orientation_deg: h.fracture_orientation_deg,
+            end_reason: h
+                .end_reason
+                .map(|r| format!("{r:?}"))
+                .unwrap_or_else(|| "running".into()),
+            steps: s.steps,
+            wall_time_s: s.wall_time_s,
+        }
+    }
+
+    pub const HEADER: &'static str = "hydrate_saturation,measured_saturation,sigma_x_pa,sigma_y_pa,injection_rate_m3s,seed,breakdown,breakdown_pressure_pa,breakdown_time_s,peak_pressure_pa,cracks_total,cracks_tensile,cracks_shear,cracks_ss,cracks_sh,cracks_hh,fracture_extent_m,fracture_orientation_deg,end_reason,steps,wall_time_s";
+
+    pub fn csv(&self) -> String {
+        let o = |v: Option<f64>| v.map(|x| format!("{x:e}")).unwrap_or_default();
+        format!(
+            "{},{},{:e},{:e},{:e},{},{},{},{},{:e},{},{},{},{},{},{},{:e},{},{},{},{:.3}",
+            self.hydrate_saturation,
+            self.measured_saturation,
+            self.sigma_x_pa,
+            self.sigma_y_pa,
+            self.injection_rate_m3s,
+            self.seed,
+            self.breakdown,
+            o(self.breakdown_pressure_pa),
+            o(self.breakdown_time_s),
+            self.peak_pressure_pa,
+            self.cracks_total,
+            self.cracks_tensile,
+            self.cracks_shear,
+            self.cracks_ss,
+            self.cracks_sh,
+            self.cracks_hh,
+            self.fracture_extent_m,
+            self.fracture_orientation_deg
+                .map(|a| format!("{a:.2}"))
+                .unwrap_or_default(),
+            self.end_reason,
+            self.steps,
+            self.wall_time_s
+        )
+    }
+}
+
+/// Least-squares fit of `y = a*exp(b*x)` through (x, y > 0), by linear regression of ln y.
+/// None with fewer than two distinct x.
+pub fn fit_exponential(pts: &[(f64, f64)]) -> Option<(f64, f64)> {
+    let pts: Vec<(f64, f64)> = pts.iter().copied().filter(|p| p.1 > 0.0).collect();
+    let n = pts.len() as f64;
+    if pts.len() < 2 {
+        return None;
+    }
+    let mx = pts.iter().map(|p| p.0).sum::<f64>() / n;
+    let my = pts.iter().map(|p| libm::log(p.1)).sum::<f64>() / n;
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mx) * (p.0 - mx)).sum();
+    if sxx <= 0.0 {
+        return None;
+    }
+    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (libm::log(p.1) - my)).sum();
+    let b = sxy / sxx;
+    Some((libm::exp(my - b * mx), b))
+}
+
+/// Least-squares fit of `y = A*x1 + B*x2 + C*x3` (no intercept). None when the three
+/// columns are not independent over the points (the normal matrix is singular).
+pub fn fit_linear3(pts: &[([f64; 3], f64)]) -> Option<[f64; 3]> {
+    let mut m = [[0.0f64; 4]; 3];
+    for (x, y) in pts {
+        for i in 0..3 {
+            for j in 0..3 {
+                m[i][j] += x[i] * x[j];
+            }
+            m[i][3] += x[i] * y;
+        }
+    }
+    let scale = (0..3).map(|i| m[i][i]).fold(0.0f64, f64::max);
+    if scale <= 0.0 {
+        return None;
+    }
+    // Gaussian elimination with partial pivoting
+    for c in 0..3 {
+        let piv = (c..3).max_by(|&a, &b| m[a][c].abs().total_cmp(&m[b][c].abs()))?;
+        if m[piv][c].abs() < 1e-10 * scale {
+            return None;
+        }
+        m.swap(c, piv);
+        for r in 0..3 {
+            if r != c {
+                let f = m[r][c] / m[c][c];
+                let pivot_row = m[c];
+                for (v, pv) in m[r].iter_mut().zip(pivot_row.iter()).skip(c) {
+                    *v -= f * pv;
+                }
+            }
+        }
+    }
+    Some([m[0][3] / m[0][0], m[1][3] / m[1][1], m[2][3] / m[2][2]])
+}
+
+/// The classical Kirsch / Hubbert-Willis breakdown pressure `sigma_t - sigma_1 + 3*sigma_2`
+/// (sigma_1 >= sigma_2 the in-plane compressive stresses).
+pub fn kirsch(sigma_t: f64, sx: f64, sy: f64) -> f64 {
+    let (s1, s2) = if sx >= sy { (sx, sy) } else { (sy, sx) };
+    sigma_t - s1 + 3.0 * s2
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fits_recover_their_generators() {
+        let pts: Vec<(f64, f64)> = (0..6)
+            .map(|k| {
+                let x = 0.1 * k as f64;
+                (x, 2.5e6 * (1.3 * x).exp())
+            })
+            .collect();
+        let (a, b) = fit_exponential(&pts).unwrap();
+        assert!((a - 2.5e6).abs() < 1e-6 * 2.5e6 && (b - 1.3).abs() < 1e-9);
+        let gen = |x: [f64; 3]| 1.2 * x[0] - 0.7 * x[1] + 2.9 * x[2];
+        let xs = [
+            [1.0, 2.5, 1.0],
+            [1.5, 2.5, 1.0],
+            [1.0, 2.5, 2.5],
+            [1.0, 5.0, 2.5],
+            [2.0, 3.0, 1.0],
+        ];
+        let pts: Vec<_> = xs.iter().map(|&x| (x, gen(x))).collect();
+        let c = fit_linear3(&pts).unwrap();
+        assert!(
+            (c[0] - 1.2).abs() < 1e-9 && (c[1] + 0.7).abs() < 1e-9 && (c[2] - 2.9).abs() < 1e-9
+        );
+        // collinear columns are refused
+        let pts: Vec<_> = [[1.0, 2.0, 3.0], [2.0, 4.0, 6.0]]
+            .iter()
+            .map(|&x| (x, 1.0))
+            .collect();
+        assert!(fit_linear3(&pts).is_none());
+        assert_eq!(kirsch(1e6, 1e6, 2.5e6), 1e6 - 2.5e6 + 3e6);
+    }
+}

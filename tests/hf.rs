@@ -1,0 +1,103 @@
+//! The hydraulic-fracturing scene on small samples.
+//!
+//! At the default permeability (k0 = 1e-13) injection at the paper's rate leaks off through
+//! the network to the drained walls before the hole pressure can break a small sample (the
+//! steady radial-flow pressure Q*mu*ln(R/a)/(2*pi*k) is tens of kPa; docs/fluid.md), so these
+//! runs use a tighter sediment (k0 = 1e-15) and a faster injection, which break down within a
+//! few hundred thousand cycles.
+#![allow(clippy::field_reassign_with_default)]
+
+use hbsfrac::params::{Params, SceneKind};
+use hbsfrac::scenes::SceneState;
+use hbsfrac::{RunOptions, Simulation};
+
+fn small(sh: f64, sigma_x: f64, sigma_y: f64) -> Params {
+    let mut p = Params::default();
+    p.scene = SceneKind::Hf;
+    p.sample.hydrate_saturation = sh;
+    p.hf.width = 4e-3;
+    p.hf.height = 4e-3;
+    p.hf.sigma_x = sigma_x;
+    p.hf.sigma_y = sigma_y;
+    p.hf.injection_rate = 1e-4;
+    p.fluid.k0 = 1e-15;
+    p.numerics.threads = 1;
+    p
+}
+
+fn run(p: Params) -> (Simulation, hbsfrac::Summary) {
+    let mut sim = Simulation::with_options(p, &RunOptions::default()).unwrap();
+    let s = sim.run(|_| {}).unwrap();
+    (sim, s)
+}
+
+/// An hf run breaks down (flag, finite Pb, cracks), its fluid balance closes to 1e-9 over the
+/// whole injection, it ends by the end rule, and at Sh = 0 with sigma_y > sigma_x the
+/// fracture trends along y, turning to x when the stresses are swapped.
+#[test]
+fn small_sample_breaks_down_and_fractures_along_the_largest_stress() {
+    let jobs = [(1.0e6, 2.5e6), (2.5e6, 1.0e6)];
+    let results: Vec<_> = std::thread::scope(|sc| {
+        let hs: Vec<_> = jobs
+            .iter()
+            .map(|&(sx, sy)| sc.spawn(move || run(small(0.0, sx, sy))))
+            .collect();
+        hs.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    for ((sx, sy), (sim, s)) in jobs.iter().zip(&results) {
+        let h = s.hf.as_ref().unwrap();
+        eprintln!(
+            "sigma_x {sx:e} sigma_y {sy:e}: breakdown {} Pb {:?} at {:?}, cracks {}, extent {:.3e}, orientation {:?}, end {:?}, balance {:.2e}",
+            h.breakdown, h.breakdown_pressure_pa, h.breakdown_time_s, s.cracks.total,
+            h.fracture_extent_m, h.fracture_orientation_deg, h.end_reason, h.fluid_balance_error
+        );
+        assert!(h.breakdown, "no breakdown");
+        let pb = h.breakdown_pressure_pa.unwrap();
+        assert!(pb.is_finite() && pb > 0.0);
+        assert!(s.cracks.total > 0);
+        assert!(h.end_reason.is_some() && s.finished);
+        assert!(
+            h.fluid_balance_error < 1e-9,
+            "fluid balance {:e}",
+            h.fluid_balance_error
+        );
+        assert!(h.injected_volume_m3 > 0.0 && h.drained_volume_m3 > 0.0);
+        // cracks and AE count from the start of injection
+        assert_eq!(h.ae_counts.iter().sum::<u64>(), s.cracks.total);
+        if let SceneState::Hf(hf) = &sim.scene {
+            assert!(hf.series.len() > 10);
+            assert!(sim.monitor.records.iter().all(|r| r.time >= hf.t0));
+        }
+        // the trend: within 30 degrees of the axis of the larger compressive stress
+        let a = h.fracture_orientation_deg.unwrap();
+        let along = if sy > sx { 90.0 } else { 0.0 };
+        let diff = (a - along).abs().min(180.0 - (a - along).abs());
+        assert!(
+            diff <= 30.0,
+            "orientation {a:.1} deg, expected about {along}"
+        );
+    }
+}
+
+/// The same parameters and seed give the same state and pressures on 1 and 2 threads.
+#[test]
+fn hf_is_reproducible_across_thread_counts() {
+    let go = |threads: usize| {
+        let mut p = small(0.3, 1e6, 2.5e6);
+        p.hf.width = 3e-3;
+        p.hf.height = 3e-3;
+        p.numerics.threads = threads;
+        let mut sim = Simulation::new(p).unwrap();
+        sim.advance(3000).unwrap();
+        let pr = match &sim.scene {
+            SceneState::Hf(h) => h.fluid.dom.pressure.clone(),
+            _ => unreachable!(),
+        };
+        (sim.state_hash(), pr)
+    };
+    let (h1, p1) = go(1);
+    let (h2, p2) = go(2);
+    assert_eq!(h1, h2);
+    assert_eq!(p1.len(), p2.len());
+    assert!(p1.iter().zip(&p2).all(|(a, b)| a.to_bits() == b.to_bits()));
+}
