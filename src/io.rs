@@ -67,18 +67,19 @@ pub fn write_outputs(dir: &Path, sim: &Simulation, summary: &Summary) -> Result<
             }
         }
         SceneState::Hf(h) => {
-            s.push_str("time_s,injection_pressure_pa,injected_volume_m3,stored_volume_m3,drained_volume_m3,hole_volume_m3,cracks_total,cracks_tensile,cracks_shear,cracks_ss,cracks_sh,cracks_hh,ae,sigma_x_pa,sigma_y_pa,domains\n");
+            s.push_str("time_s,injection_pressure_pa,injected_volume_m3,stored_volume_m3,drained_volume_m3,hole_volume_m3,hole_wall_displacement_m,cracks_total,cracks_tensile,cracks_shear,cracks_ss,cracks_sh,cracks_hh,ae,sigma_x_pa,sigma_y_pa,domains\n");
             for p in &h.series {
                 let c = &p.cracks;
                 let _ = writeln!(
                     s,
-                    "{:e},{:e},{:e},{:e},{:e},{:e},{},{},{},{},{},{},{},{:e},{:e},{}",
+                    "{:e},{:e},{:e},{:e},{:e},{:e},{:e},{},{},{},{},{},{},{},{:e},{:e},{}",
                     p.time_s,
                     p.injection_pressure_pa,
                     p.injected_volume_m3,
                     p.stored_volume_m3,
                     p.drained_volume_m3,
                     p.hole_volume_m3,
+                    p.hole_wall_displacement_m,
                     c.total,
                     c.tensile,
                     c.shear,

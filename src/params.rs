@@ -391,7 +391,9 @@ pub struct FluidParams {
     /// their surface gap exceeds this multiple of a0 (hysteresis, so that a contact that
     /// flickers at zero overlap does not rebuild the network every step).
     pub separation_gap: f64,
-    /// Volume floor of a domain: this fraction of a0 times the domain's perimeter.
+    /// Volume floor of a domain, as a fraction of the area of its polygon of vertex
+    /// positions (the void between three touching equal disks is 0.093 of their triangle; the
+    /// floor guards the domains that large overlaps squeeze to nothing).
     pub volume_floor: f64,
 }
 
@@ -405,7 +407,8 @@ impl Default for FluidParams {
             aperture_factor: 2.0,
             viscosity: 1e-3,
             bulk_modulus: 2.2e9,
-            kf_scale: 1.0,
+            // the default preset (Params::apply_preset)
+            kf_scale: 0.01,
             p0: 0.0,
             f0: 0.0,
             boundary: FarBoundary::Drained,
@@ -413,7 +416,7 @@ impl Default for FluidParams {
             solver_tolerance: 1e-10,
             explicit_safety: 0.5,
             separation_gap: 1.0,
-            volume_floor: 0.5,
+            volume_floor: 0.02,
         }
     }
 }
@@ -487,22 +490,22 @@ pub struct Params {
     pub preset: Preset,
 }
 
-/// Accuracy presets: named sets of the numerical knobs (SPEC section 6); the physics is
-/// untouched. Their costs and errors against the reference are measured in
-/// docs/performance.md.
+/// Numerical presets: named sets of the numerical knobs (SPEC section 6); the physics is
+/// untouched. Their costs and errors are measured in docs/performance.md.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum Preset {
-    /// Density scaling while injecting (the loading is quasi-static up to breakdown), the
-    /// true fluid bulk modulus, solver tolerance 1e-10.
+    /// Density scaling while injecting (the loading is quasi-static up to breakdown) and Kf
+    /// scaled by 0.01, which lifts the fluid-stiffness limit on the time step about six-fold.
+    /// Breakdown pressure within 2 % of `accurate` on the test sample; the pressure history
+    /// is stretched in time (the hole stores more fluid), breakdown came 2.4x later there.
     #[default]
     Default,
-    /// No density scaling: the reference the others are measured against (slow: the time
-    /// step is set by the lightest hydrate disks and the fluid's stiffness).
+    /// Density scaling, the true fluid bulk modulus.
+    Accurate,
+    /// No density scaling, the true fluid bulk modulus: the reference the others are measured
+    /// against (slow: the step is set by the lightest hydrate disks and the fluid).
     Reference,
-    /// Density scaling and Kf scaled by 0.01 (lifts the fluid-stiffness limit on the time
-    /// step about five-fold), solver tolerance 1e-7.
-    Fast,
 }
 
 impl std::str::FromStr for Preset {
@@ -510,12 +513,12 @@ impl std::str::FromStr for Preset {
     fn from_str(s: &str) -> Result<Self> {
         match s {
             "default" => Ok(Preset::Default),
+            "accurate" => Ok(Preset::Accurate),
             "reference" => Ok(Preset::Reference),
-            "fast" => Ok(Preset::Fast),
             other => Err(Error::param(
                 "preset",
                 other,
-                "one of: default, reference, fast",
+                "one of: default, accurate, reference",
             )),
         }
     }
@@ -525,16 +528,18 @@ impl Params {
     /// Set the numerical knobs of a preset.
     pub fn apply_preset(&mut self, p: Preset) {
         self.preset = p;
-        let d = Params::default();
-        self.hf.density_scaling = d.hf.density_scaling;
-        self.fluid.kf_scale = d.fluid.kf_scale;
-        self.fluid.solver_tolerance = d.fluid.solver_tolerance;
         match p {
-            Preset::Default => {}
-            Preset::Reference => self.hf.density_scaling = false,
-            Preset::Fast => {
+            Preset::Default => {
+                self.hf.density_scaling = true;
                 self.fluid.kf_scale = 0.01;
-                self.fluid.solver_tolerance = 1e-7;
+            }
+            Preset::Accurate => {
+                self.hf.density_scaling = true;
+                self.fluid.kf_scale = 1.0;
+            }
+            Preset::Reference => {
+                self.hf.density_scaling = false;
+                self.fluid.kf_scale = 1.0;
             }
         }
     }
@@ -753,7 +758,7 @@ impl Params {
         c.range("solver_tolerance", f.solver_tolerance, 1e-15, 1e-3, false)?;
         c.positive("explicit_safety", f.explicit_safety, 1.0)?;
         c.range("separation_gap", f.separation_gap, 0.0, 100.0, false)?;
-        c.positive("volume_floor", f.volume_floor, 100.0)?;
+        c.positive("volume_floor", f.volume_floor, 1.0)?;
 
         let h = &self.hf;
         let c = Check { prefix: "hf" };

@@ -107,7 +107,7 @@ fn merging_conserves_fluid_mass() {
     p.fluid.volume_floor = 1e-9;
     let mut f = Fluid::new(&w, &p.fluid, sh, None, 0.0).unwrap();
     // give every domain its own pressure
-    let kf = p.fluid.bulk_modulus;
+    let kf = f.kf();
     for d in 0..f.dom.len() {
         let pd = 1e6 * (1.0 + (d % 7) as f64);
         f.dom.excess[d] = f.dom.volume[d] * pd / kf + (f.dom.volume[d] - f.dom.reference[d]);

@@ -101,3 +101,90 @@ fn hf_is_reproducible_across_thread_counts() {
     assert_eq!(p1.len(), p2.len());
     assert!(p1.iter().zip(&p2).all(|(a, b)| a.to_bits() == b.to_bits()));
 }
+
+fn slope(pts: &[(f64, f64)]) -> f64 {
+    let n = pts.len() as f64;
+    let mx = pts.iter().map(|p| p.0).sum::<f64>() / n;
+    let my = pts.iter().map(|p| p.1).sum::<f64>() / n;
+    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mx) * (p.0 - mx)).sum();
+    sxy / sxx
+}
+
+/// Before breakdown the hole wall moves as the elastic (Lamé) solution says: a pressure p in a
+/// hole of radius a in a plate of shear modulus G displaces the material at distance r by
+/// p*a^2/(2*G*r). G comes from the sample's moduli measured in the biaxial scene,
+/// G = E/(2*(1 + nu)) with E and nu the 2D modulus and Poisson ratio of the initial loading.
+/// The slope of the ring's radial displacement against the hole pressure agrees within 25 %
+/// at Sh = 0 (ratio 0.88). At Sh = 0.3 the same comparison gives 0.50 (docs/fluid.md): the
+/// ring around a 0.3 mm hole is a handful of grains, and stiff hydrate bonds near it are not
+/// the sample's average.
+#[test]
+fn hole_wall_displacement_follows_lame() {
+    let (sh, sigma) = (0.0, 1.5e6);
+    let mut b = Params::default();
+    b.scene = SceneKind::Biaxial;
+    b.sample.hydrate_saturation = sh;
+    b.biaxial.width = 4e-3;
+    b.biaxial.height = 4e-3;
+    b.biaxial.confining_stress = sigma;
+    b.biaxial.max_strain = 0.004;
+    b.biaxial.curve_points = 20;
+    b.numerics.threads = 1;
+    let mut sim = Simulation::new(b).unwrap();
+    sim.run(|_| {}).unwrap();
+    let curve = match &sim.scene {
+        SceneState::Biaxial(x) => x.curve.clone(),
+        _ => unreachable!(),
+    };
+    let pts: Vec<_> = curve.iter().filter(|c| c.axial_strain > 0.0).collect();
+    let e = slope(
+        &pts.iter()
+            .map(|c| (c.axial_strain, c.deviatoric_stress_pa))
+            .collect::<Vec<_>>(),
+    );
+    let nu = -slope(
+        &pts.iter()
+            .map(|c| (c.axial_strain, c.volumetric_strain - c.axial_strain))
+            .collect::<Vec<_>>(),
+    );
+    let g = e / (2.0 * (1.0 + nu));
+    // the hf scene on the same kind of sample, isotropic stress, a tight matrix so that the
+    // pressure acts on the hole wall, slow injection
+    let mut p = small(sh, sigma, sigma);
+    p.fluid.k0 = 1e-18;
+    p.hf.injection_rate = 5e-6;
+    let mut sim = Simulation::new(p).unwrap();
+    let mut series = Vec::new();
+    let (mut r0, mut a) = (0.0, 0.0);
+    for _ in 0..400 {
+        sim.advance(250).unwrap();
+        let SceneState::Hf(h) = &sim.scene else {
+            unreachable!()
+        };
+        if sim.monitor.counts.total > 0 || h.fluid.hole_pressure() > 0.8e6 {
+            break;
+        }
+        let (u, r) = h.hole_wall_displacement(&sim.world);
+        r0 = r;
+        let rbar = h
+            .ring
+            .iter()
+            .map(|&(i, _)| sim.world.p.radius[i as usize])
+            .sum::<f64>()
+            / h.ring.len() as f64;
+        a = r - rbar;
+        series.push((h.fluid.hole_pressure(), u));
+    }
+    assert!(series.len() > 20, "too few points before cracking");
+    let measured = slope(&series);
+    let lame = a * a / (2.0 * g * r0);
+    eprintln!(
+        "E {e:.4e} Pa, nu {nu:.3}, G {g:.4e} Pa; hole a {a:.3e} m, ring r {r0:.3e} m; du/dp measured {measured:.4e}, Lame {lame:.4e} m/Pa (ratio {:.3})",
+        measured / lame
+    );
+    assert!(
+        (measured / lame - 1.0).abs() < 0.25,
+        "du/dp {measured:e} vs Lame {lame:e}"
+    );
+}

@@ -59,7 +59,7 @@ struct ParamArgs {
     /// Scene: hf (hydraulic fracturing, the default), brazilian or biaxial.
     #[arg(long)]
     scene: Option<String>,
-    /// Numerical preset: default, reference or fast (see docs/performance.md).
+    /// Numerical preset: default, accurate or reference (see docs/performance.md).
     #[arg(long)]
     preset: Option<String>,
     /// hf: in-situ stress on the walls normal to x (Pa).

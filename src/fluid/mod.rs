@@ -18,6 +18,7 @@ use crate::math::Vec2;
 use crate::model::Axis;
 use crate::params::{FarBoundary, FluidMethod, FluidParams};
 use network::{EdgeSet, Geometry, Topology, Vert};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use solver::{Domains, Pipe, Workspace};
 
@@ -221,7 +222,7 @@ impl Fluid {
     }
 
     fn floor(&self) -> f64 {
-        self.params.volume_floor * self.a0
+        self.params.volume_floor
     }
 
     /// Geometry, flags and per-entry tables of a freshly traced topology.
@@ -457,38 +458,45 @@ impl Fluid {
     fn conductances(&mut self, w: &World) {
         let mu = self.params.viscosity;
         let kw = 2.0 * w.laws.wall_ec;
+        let (a0, f0) = (self.a0, self.f0);
+        let idx = &self.contact_idx;
         self.pipes.clear();
-        for (k, p) in self.topo.pipes.iter().enumerate() {
-            let i = p.i as usize;
-            let ri = w.p.radius[i];
-            let (gap, fnc, lp) = if p.j == u32::MAX {
-                let wall = &w.walls[p.wall as usize];
-                let c = match wall.axis {
-                    Axis::X => w.p.pos[i].x,
-                    Axis::Y => w.p.pos[i].y,
-                };
-                let ov = wall.overlap(c, ri);
-                (-ov, kw * ov.max(0.0), pipe_length(ri, None))
-            } else {
-                let j = p.j as usize;
-                let rj = w.p.radius[j];
-                let gap = (w.p.pos[j] - w.p.pos[i]).norm() - ri - rj;
-                let ci = self.contact_idx[k];
-                let fnc = if ci == u32::MAX {
-                    0.0
+        self.topo
+            .pipes
+            .par_iter()
+            .enumerate()
+            .with_min_len(1024)
+            .map(|(k, p)| {
+                let i = p.i as usize;
+                let ri = w.p.radius[i];
+                let (gap, fnc, lp) = if p.j == u32::MAX {
+                    let wall = &w.walls[p.wall as usize];
+                    let c = match wall.axis {
+                        Axis::X => w.p.pos[i].x,
+                        Axis::Y => w.p.pos[i].y,
+                    };
+                    let ov = wall.overlap(c, ri);
+                    (-ov, kw * ov.max(0.0), pipe_length(ri, None))
                 } else {
-                    let c = &w.contacts[ci as usize];
-                    c.fn_ - c.fbn
+                    let j = p.j as usize;
+                    let rj = w.p.radius[j];
+                    let gap = (w.p.pos[j] - w.p.pos[i]).norm() - ri - rj;
+                    let ci = idx[k];
+                    let fnc = if ci == u32::MAX {
+                        0.0
+                    } else {
+                        let c = &w.contacts[ci as usize];
+                        c.fn_ - c.fbn
+                    };
+                    (gap, fnc, pipe_length(ri, Some(rj)))
                 };
-                (gap, fnc, pipe_length(ri, Some(rj)))
-            };
-            let a = aperture(self.a0, self.f0, gap, fnc);
-            self.pipes.push(Pipe {
-                a: p.a,
-                b: p.b,
-                c: conductance(a, mu, lp),
-            });
-        }
+                Pipe {
+                    a: p.a,
+                    b: p.b,
+                    c: conductance(aperture(a0, f0, gap, fnc), mu, lp),
+                }
+            })
+            .collect_into_vec(&mut self.pipes);
     }
 
     /// Advance the fluid over the coming mechanical step `dt` and load the particles.
@@ -569,24 +577,32 @@ impl Fluid {
         let kf = self.kf();
         let t = &self.topo;
         let g = &self.geom;
-        let mut stiff = vec![0.0; n];
-        for i in 0..n {
-            let mut f = Vec2::ZERO;
-            let mut k = 0.0;
-            if i + 1 < t.part_start.len() {
-                for &e in &t.part_entries[t.part_start[i] as usize..t.part_start[i + 1] as usize] {
-                    let d = self.entry_domain[e as usize] as usize;
-                    let c = g.chord[e as usize];
-                    let p = self.dom.pressure[d];
-                    f += Vec2::new(c.y, -c.x) * p;
-                    if !self.dom.drained[d] {
-                        k += kf * c.norm2() / self.dom.volume[d];
+        let mut stiff = std::mem::take(&mut w.extra_stiffness);
+        stiff.resize(n, 0.0);
+        w.p.ext_force
+            .par_iter_mut()
+            .zip(stiff.par_iter_mut())
+            .enumerate()
+            .with_min_len(512)
+            .for_each(|(i, (fo, ko))| {
+                let mut f = Vec2::ZERO;
+                let mut k = 0.0;
+                if i + 1 < t.part_start.len() {
+                    let es =
+                        &t.part_entries[t.part_start[i] as usize..t.part_start[i + 1] as usize];
+                    for &e in es {
+                        let d = self.entry_domain[e as usize] as usize;
+                        let c = g.chord[e as usize];
+                        let p = self.dom.pressure[d];
+                        f += Vec2::new(c.y, -c.x) * p;
+                        if !self.dom.drained[d] {
+                            k += kf * c.norm2() / self.dom.volume[d];
+                        }
                     }
                 }
-            }
-            w.p.ext_force[i] = f;
-            stiff[i] = k;
-        }
+                *fo = f;
+                *ko = k;
+            });
         w.extra_stiffness = stiff;
         for wall in w.walls.iter_mut() {
             wall.ext_force = 0.0;

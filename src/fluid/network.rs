@@ -716,7 +716,7 @@ fn cap_area(r: f64, depth: f64) -> f64 {
 }
 
 /// Compute volumes, chords and wall lengths at the current positions. `floor` is the volume
-/// floor per unit perimeter (volume_floor * a0).
+/// floor as a fraction of the domain's polygon area.
 pub fn geometry(w: &World, t: &Topology, floor: f64, g: &mut Geometry) {
     let nd = t.domains();
     let per: Vec<(f64, f64, [f64; 4])> = (0..nd)
@@ -773,7 +773,8 @@ pub fn geometry(w: &World, t: &Topology, floor: f64, g: &mut Geometry) {
                 }
             }
             let raw = 0.5 * area2 - sectors - t.floating_area[d];
-            (raw, raw.max(floor * perim), wl)
+            let _ = perim;
+            (raw, raw.max(floor * (0.5 * area2).abs()), wl)
         })
         .collect();
     g.volume.clear();

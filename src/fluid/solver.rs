@@ -245,13 +245,17 @@ impl Workspace {
     }
 
     fn matvec(&self, v: &[f64], out: &mut [f64]) {
-        for (i, o) in out.iter_mut().enumerate() {
-            let mut s = 0.0;
-            for k in self.row[i] as usize..self.row[i + 1] as usize {
-                s += self.val[k] * v[self.col[k] as usize];
-            }
-            *o = s;
-        }
+        use rayon::prelude::*;
+        out.par_iter_mut()
+            .enumerate()
+            .with_min_len(2048)
+            .for_each(|(i, o)| {
+                let mut s = 0.0;
+                for k in self.row[i] as usize..self.row[i + 1] as usize {
+                    s += self.val[k] * v[self.col[k] as usize];
+                }
+                *o = s;
+            });
     }
 }
 

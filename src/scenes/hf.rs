@@ -21,6 +21,9 @@ pub struct HfPoint {
     pub stored_volume_m3: f64,
     pub drained_volume_m3: f64,
     pub hole_volume_m3: f64,
+    /// Mean radial displacement of the particles around the hole since injection began
+    /// (outward positive).
+    pub hole_wall_displacement_m: f64,
     pub cracks: CrackCounts,
     /// Cracks in the AE window containing this time, so far.
     pub ae: u64,
@@ -65,6 +68,8 @@ pub struct Hf {
     pub finished: bool,
     pub end_reason: Option<EndReason>,
     half_width: f64,
+    /// The particles bounding the hole domain at the start of injection, with their positions.
+    pub ring: Vec<(u32, Vec2)>,
 }
 
 impl Hf {
@@ -86,6 +91,16 @@ impl Hf {
         w.refresh_contact_forces();
         let fluid = Fluid::new(w, &params.fluid, sh, Some(centre), cfg.injection_rate)?;
         fluid.load(w);
+        let mut ring: Vec<(u32, Vec2)> = Vec::new();
+        if let Some(hd) = fluid.topo.hole {
+            for e in fluid.topo.entries_of(hd as usize) {
+                if let crate::fluid::network::Vert::Particle(i) = e.v {
+                    if !ring.iter().any(|r| r.0 == i) {
+                        ring.push((i, w.p.pos[i as usize]));
+                    }
+                }
+            }
+        }
         w.update_time_step();
         let half_width =
             0.5 * (w.walls[1].pos - w.walls[0].pos).min(w.walls[3].pos - w.walls[2].pos);
@@ -108,8 +123,30 @@ impl Hf {
             finished: false,
             end_reason: None,
             half_width,
+            ring,
             cfg,
         })
+    }
+
+    /// Mean radial displacement (outward positive) of the hole's ring of particles since the
+    /// start of injection, and the ring's mean centre distance from the hole centre then.
+    pub fn hole_wall_displacement(&self, w: &World) -> (f64, f64) {
+        let (mut u, mut r0, mut n) = (0.0, 0.0, 0usize);
+        for &(i, x0) in &self.ring {
+            if (i as usize) < w.p.len() {
+                let d0 = x0 - self.centre;
+                let dist = d0.norm();
+                let er = d0 * (1.0 / dist);
+                u += (w.p.pos[i as usize] - x0).dot(er);
+                r0 += dist;
+                n += 1;
+            }
+        }
+        if n == 0 {
+            (0.0, 0.0)
+        } else {
+            (u / n as f64, r0 / n as f64)
+        }
     }
 
     /// Injection time so far (s).
@@ -142,6 +179,7 @@ impl Hf {
             stored_volume_m3: self.fluid.stored(),
             drained_volume_m3: self.fluid.drained,
             hole_volume_m3: self.fluid.hole_volume(),
+            hole_wall_displacement_m: self.hole_wall_displacement(w).0,
             cracks: mon.counts.clone(),
             ae: self.ae.get(win).copied().unwrap_or(0),
             sigma_x_pa: 0.5 * (w.wall_stress(0) + w.wall_stress(1)),
