@@ -102,6 +102,8 @@ pub struct Workspace {
     x: Vec<f64>,
     b: Vec<f64>,
     sumc: Vec<f64>,
+    /// Pressures before the last implicit step (same structure), for the warm start.
+    prev: Vec<f64>,
 }
 
 impl Workspace {
@@ -364,6 +366,7 @@ pub fn step_implicit(
     if ws.epoch != Some(epoch) || ws.dpos.len() != n {
         ws.build_pattern(d, pipes);
         ws.epoch = Some(epoch);
+        ws.prev.clear();
     }
     ws.assemble(d, pipes, dt, kf);
     ws.factor();
@@ -377,12 +380,18 @@ pub fn step_implicit(
         v.clear();
         v.resize(n, 0.0);
     }
+    // warm start: the pressures extrapolated linearly from the last two steps
+    let extrapolate = ws.prev.len() == n;
     for k in 0..n {
         if !d.drained[k] {
             b[k] = d.excess[k] + d.source[k] * dt + (d.reference[k] - d.volume[k]);
             x[k] = d.pressure[k] - p0;
+            if extrapolate {
+                x[k] += d.pressure[k] - ws.prev[k];
+            }
         }
     }
+    ws.prev.clone_from(&d.pressure);
     ws.matvec(&x, &mut ap);
     let mut bnorm2 = 0.0;
     for k in 0..n {
