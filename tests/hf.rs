@@ -116,12 +116,18 @@ fn slope(pts: &[(f64, f64)]) -> f64 {
 /// p*a^2/(2*G*r). G comes from the sample's moduli measured in the biaxial scene,
 /// G = E/(2*(1 + nu)) with E and nu the 2D modulus and Poisson ratio of the initial loading.
 /// The slope of the ring's radial displacement against the hole pressure agrees within 25 %
-/// at Sh = 0 (ratio 0.88). At Sh = 0.3 the same comparison gives 0.50 (docs/fluid.md): the
-/// ring around a 0.3 mm hole is a handful of grains, and stiff hydrate bonds near it are not
-/// the sample's average.
+/// (ratios 1.06 at Sh = 0 and 0.77 at Sh = 0.3 with the default preset). With the true Kf the
+/// sealed pores around the hole stiffen the sample (an undrained response, stiffer than the
+/// dry moduli): 0.88 and 0.50 (docs/fluid.md).
 #[test]
 fn hole_wall_displacement_follows_lame() {
-    let (sh, sigma) = (0.0, 1.5e6);
+    for sh in [0.0, 0.3] {
+        lame_at(sh);
+    }
+}
+
+fn lame_at(sh: f64) {
+    let sigma = 1.5e6;
     let mut b = Params::default();
     b.scene = SceneKind::Biaxial;
     b.sample.hydrate_saturation = sh;
@@ -180,11 +186,11 @@ fn hole_wall_displacement_follows_lame() {
     let measured = slope(&series);
     let lame = a * a / (2.0 * g * r0);
     eprintln!(
-        "E {e:.4e} Pa, nu {nu:.3}, G {g:.4e} Pa; hole a {a:.3e} m, ring r {r0:.3e} m; du/dp measured {measured:.4e}, Lame {lame:.4e} m/Pa (ratio {:.3})",
+        "Sh {sh}: E {e:.4e} Pa, nu {nu:.3}, G {g:.4e} Pa; hole a {a:.3e} m, ring r {r0:.3e} m; du/dp measured {measured:.4e}, Lame {lame:.4e} m/Pa (ratio {:.3})",
         measured / lame
     );
     assert!(
         (measured / lame - 1.0).abs() < 0.25,
-        "du/dp {measured:e} vs Lame {lame:e}"
+        "Sh {sh}: du/dp {measured:e} vs Lame {lame:e}"
     );
 }
