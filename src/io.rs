@@ -101,6 +101,8 @@ pub fn write_outputs(dir: &Path, sim: &Simulation, summary: &Summary) -> Result<
             write(&dir.join("ae.csv"), &a)?;
             write(&dir.join("network.vtk"), &vtk_network(sim, h))?;
             write(&dir.join("particles.vtk"), &vtk_particles(sim))?;
+            crate::plot::pressure_ae(&dir.join("pressure_ae.png"), h)?;
+            crate::plot::crack_map(&dir.join("crack_map.png"), sim)?;
             return write(&dir.join("cracks.vtk"), &vtk_cracks(sim));
         }
     }

@@ -20,4 +20,5 @@ pub mod simulation;
 pub use params::SceneKind;
 pub use simulation::{RunOptions, Simulation, Summary};
 pub mod bench;
+pub mod plot;
 pub mod study;

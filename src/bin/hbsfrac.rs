@@ -410,7 +410,7 @@ fn cmd_run(a: RunArgs) -> Result<(), Error> {
     if !a.quiet {
         print_table(&s);
         let files = if s.hf.is_some() {
-            "summary.json, timeseries.csv, ae.csv, cracks.csv, particles.vtk, cracks.vtk, network.vtk"
+            "summary.json, timeseries.csv, ae.csv, cracks.csv, pressure_ae.png, crack_map.png, particles.vtk, cracks.vtk, network.vtk"
         } else {
             "summary.json, cracks.csv, curve.csv"
         };

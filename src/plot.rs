@@ -1,0 +1,187 @@
+//! PNG plots of an hf run: injection pressure with AE against time, and a crack map with the
+//! particles and the microcracks coloured by mode and contact type. Text uses DejaVu Sans,
+//! shipped in `assets/fonts` (free licence, `assets/fonts/DejaVu-LICENSE`), registered from
+//! bytes so that no system font is needed.
+
+use crate::error::{Error, Result};
+use crate::model::{ContactType, CrackMode, Kind};
+use crate::scenes::Hf;
+use crate::simulation::Simulation;
+use plotters::prelude::*;
+use std::path::Path;
+
+static FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
+
+fn register() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
+    });
+}
+
+fn err(path: &Path, e: impl std::fmt::Display) -> Error {
+    Error::Data {
+        path: path.display().to_string(),
+        what: format!("plot: {e}"),
+    }
+}
+
+/// Injection pressure (MPa, line) and AE counts per window (bars, right axis) against time.
+pub fn pressure_ae(path: &Path, h: &Hf) -> Result<()> {
+    register();
+    let root = BitMapBackend::new(path, (1000, 600)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(path, e))?;
+    let t_end = h
+        .series
+        .last()
+        .map(|p| p.time_s)
+        .unwrap_or(0.0)
+        .max(h.cfg.ae_window);
+    let (mut pmin, mut pmax) = (0.0f64, 0.0f64);
+    for p in &h.series {
+        pmin = pmin.min(p.injection_pressure_pa / 1e6);
+        pmax = pmax.max(p.injection_pressure_pa / 1e6);
+    }
+    if pmax - pmin <= 0.0 {
+        pmax = pmin + 1.0;
+    }
+    let ae_max = h.ae.iter().copied().max().unwrap_or(0).max(1) as f64 * 1.1;
+    let mut chart = ChartBuilder::on(&root)
+        .caption("Injection pressure and acoustic emission", ("sans-serif", 26))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .right_y_label_area_size(60)
+        .build_cartesian_2d(0.0..t_end * 1e3, pmin..pmax * 1.05)
+        .map_err(|e| err(path, e))?
+        .set_secondary_coord(0.0..t_end * 1e3, 0.0..ae_max);
+    chart
+        .configure_mesh()
+        .x_desc("injection time (ms)")
+        .y_desc("injection pressure (MPa)")
+        .label_style(("sans-serif", 16))
+        .draw()
+        .map_err(|e| err(path, e))?;
+    chart
+        .configure_secondary_axes()
+        .y_desc(format!("AE per {:.1} ms", h.cfg.ae_window * 1e3))
+        .label_style(("sans-serif", 16))
+        .draw()
+        .map_err(|e| err(path, e))?;
+    let w = h.cfg.ae_window * 1e3;
+    chart
+        .draw_secondary_series(h.ae.iter().enumerate().map(|(k, &n)| {
+            Rectangle::new(
+                [(k as f64 * w, 0.0), ((k + 1) as f64 * w, n as f64)],
+                RGBColor(255, 160, 60).mix(0.6).filled(),
+            )
+        }))
+        .map_err(|e| err(path, e))?;
+    chart
+        .draw_series(LineSeries::new(
+            h.series
+                .iter()
+                .map(|p| (p.time_s * 1e3, p.injection_pressure_pa / 1e6)),
+            BLUE.stroke_width(2),
+        ))
+        .map_err(|e| err(path, e))?;
+    root.present().map_err(|e| err(path, e))
+}
+
+fn crack_colour(mode: CrackMode, t: ContactType) -> RGBColor {
+    match (mode, t) {
+        (CrackMode::Tensile, ContactType::SS) => RGBColor(220, 20, 20),
+        (CrackMode::Tensile, ContactType::SH) => RGBColor(255, 140, 0),
+        (CrackMode::Tensile, ContactType::HH) => RGBColor(200, 0, 200),
+        (CrackMode::Shear, ContactType::SS) => RGBColor(20, 40, 220),
+        (CrackMode::Shear, ContactType::SH) => RGBColor(0, 170, 200),
+        (CrackMode::Shear, ContactType::HH) => RGBColor(0, 150, 40),
+    }
+}
+
+/// The particles (sediment grey, hydrate pale blue) and the microcracks of the run as
+/// segments of their length and orientation, coloured by mode and contact type.
+pub fn crack_map(path: &Path, sim: &Simulation) -> Result<()> {
+    register();
+    let w = &sim.world;
+    let (x0, x1) = (w.walls[0].pos, w.walls[1].pos);
+    let (y0, y1) = (w.walls[2].pos, w.walls[3].pos);
+    let px = 900u32;
+    let plot_w = px as f64 - 100.0;
+    let scale = plot_w / (x1 - x0);
+    let py = ((y1 - y0) * scale) as u32 + 100;
+    let root = BitMapBackend::new(path, (px + 220, py)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(path, e))?;
+    let (left, right) = root.split_horizontally(px);
+    let mut chart = ChartBuilder::on(&left)
+        .margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(50)
+        .build_cartesian_2d(x0 * 1e3..x1 * 1e3, y0 * 1e3..y1 * 1e3)
+        .map_err(|e| err(path, e))?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc("x (mm)")
+        .y_desc("y (mm)")
+        .label_style(("sans-serif", 14))
+        .draw()
+        .map_err(|e| err(path, e))?;
+    let area_w = chart.plotting_area().dim_in_pixel().0 as f64;
+    let s = area_w / ((x1 - x0) * 1e3);
+    chart
+        .draw_series((0..w.p.len()).map(|i| {
+            let c = w.p.pos[i];
+            let r = (w.p.radius[i] * 1e3 * s).max(1.0) as i32;
+            let col = if w.p.kind[i] == Kind::Hydrate {
+                RGBColor(170, 205, 240)
+            } else {
+                RGBColor(185, 185, 185)
+            };
+            Circle::new((c.x * 1e3, c.y * 1e3), r, col.filled())
+        }))
+        .map_err(|e| err(path, e))?;
+    for rec in &sim.monitor.records {
+        let a = rec.orientation_deg.to_radians();
+        let (dx, dy) = (0.5 * rec.length * a.cos(), 0.5 * rec.length * a.sin());
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![
+                    ((rec.x - dx) * 1e3, (rec.y - dy) * 1e3),
+                    ((rec.x + dx) * 1e3, (rec.y + dy) * 1e3),
+                ],
+                crack_colour(rec.mode, rec.contact_type).stroke_width(3),
+            )))
+            .map_err(|e| err(path, e))?;
+    }
+    // legend
+    let items = [
+        (CrackMode::Tensile, ContactType::SS, "tensile s_s"),
+        (CrackMode::Tensile, ContactType::SH, "tensile s_h"),
+        (CrackMode::Tensile, ContactType::HH, "tensile h_h"),
+        (CrackMode::Shear, ContactType::SS, "shear s_s"),
+        (CrackMode::Shear, ContactType::SH, "shear s_h"),
+        (CrackMode::Shear, ContactType::HH, "shear h_h"),
+    ];
+    for (k, (m, t, label)) in items.iter().enumerate() {
+        let y = 40 + 28 * k as i32;
+        right
+            .draw(&PathElement::new(
+                vec![(10, y), (40, y)],
+                crack_colour(*m, *t).stroke_width(4),
+            ))
+            .map_err(|e| err(path, e))?;
+        right
+            .draw(&Text::new(*label, (50, y - 8), ("sans-serif", 16)))
+            .map_err(|e| err(path, e))?;
+    }
+    let n = sim.monitor.records.len();
+    right
+        .draw(&Text::new(
+            format!("{n} microcracks"),
+            (10, 40 + 28 * 7),
+            ("sans-serif", 16),
+        ))
+        .map_err(|e| err(path, e))?;
+    root.present().map_err(|e| err(path, e))
+}
