@@ -47,7 +47,10 @@ pub fn pressure_ae(path: &Path, h: &Hf) -> Result<()> {
     }
     let ae_max = h.ae.iter().copied().max().unwrap_or(0).max(1) as f64 * 1.1;
     let mut chart = ChartBuilder::on(&root)
-        .caption("Injection pressure and acoustic emission", ("sans-serif", 26))
+        .caption(
+            "Injection pressure and acoustic emission",
+            ("sans-serif", 26),
+        )
         .margin(15)
         .x_label_area_size(45)
         .y_label_area_size(70)
@@ -182,6 +185,93 @@ pub fn crack_map(path: &Path, sim: &Simulation) -> Result<()> {
             (10, 40 + 28 * 7),
             ("sans-serif", 16),
         ))
+        .map_err(|e| err(path, e))?;
+    root.present().map_err(|e| err(path, e))
+}
+
+/// A study's breakdown pressures (and peak pressures of runs that did not break down, hollow)
+/// against the varied quantity, beside the classical Kirsch value of each point and the fit
+/// `a*exp(b*x)` when given.
+pub fn study(
+    path: &Path,
+    x_label: &str,
+    pts: &[(f64, Option<f64>, f64, f64)],
+    fit: Option<(f64, f64)>,
+) -> Result<()> {
+    register();
+    // pts: (x, Pb, peak pressure, Kirsch) in Pa
+    let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(path, e))?;
+    let (mut xmin, mut xmax, mut ymax) = (f64::MAX, f64::MIN, 0.0f64);
+    for p in pts {
+        xmin = xmin.min(p.0);
+        xmax = xmax.max(p.0);
+        ymax = ymax.max(p.1.unwrap_or(p.2)).max(p.3);
+    }
+    if pts.is_empty() {
+        (xmin, xmax, ymax) = (0.0, 1.0, 1e6);
+    }
+    let pad = 0.08 * (xmax - xmin).max(1e-30 + xmax.abs() * 0.1);
+    let mut chart = ChartBuilder::on(&root)
+        .caption("Breakdown pressure", ("sans-serif", 24))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .build_cartesian_2d(xmin - pad..xmax + pad, 0.0..ymax / 1e6 * 1.15)
+        .map_err(|e| err(path, e))?;
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc("pressure (MPa)")
+        .label_style(("sans-serif", 16))
+        .draw()
+        .map_err(|e| err(path, e))?;
+    chart
+        .draw_series(
+            pts.iter()
+                .filter_map(|p| p.1.map(|pb| Circle::new((p.0, pb / 1e6), 6, BLUE.filled()))),
+        )
+        .map_err(|e| err(path, e))?
+        .label("Pb (model)")
+        .legend(|(x, y)| Circle::new((x, y), 5, BLUE.filled()));
+    chart
+        .draw_series(
+            pts.iter()
+                .filter(|p| p.1.is_none())
+                .map(|p| Circle::new((p.0, p.2 / 1e6), 6, BLUE.stroke_width(2))),
+        )
+        .map_err(|e| err(path, e))?
+        .label("peak pressure, no breakdown")
+        .legend(|(x, y)| Circle::new((x, y), 5, BLUE.stroke_width(2)));
+    chart
+        .draw_series(
+            pts.iter()
+                .map(|p| TriangleMarker::new((p.0, p.3 / 1e6), 7, RED.filled())),
+        )
+        .map_err(|e| err(path, e))?
+        .label("Kirsch: sigma_t - sigma_1 + 3 sigma_2")
+        .legend(|(x, y)| TriangleMarker::new((x, y), 6, RED.filled()));
+    if let Some((a, b)) = fit {
+        let n = 50;
+        chart
+            .draw_series(LineSeries::new(
+                (0..=n).map(|k| {
+                    let x = xmin + (xmax - xmin) * k as f64 / n as f64;
+                    (x, a * (b * x).exp() / 1e6)
+                }),
+                BLUE.stroke_width(1),
+            ))
+            .map_err(|e| err(path, e))?
+            .label(format!("fit {:.3} MPa * exp({:.3} x)", a / 1e6, b))
+            .legend(|(x, y)| PathElement::new(vec![(x - 10, y), (x + 10, y)], BLUE));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.9))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 15))
+        .position(SeriesLabelPosition::UpperLeft)
+        .draw()
         .map_err(|e| err(path, e))?;
     root.present().map_err(|e| err(path, e))
 }

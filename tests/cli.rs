@@ -269,4 +269,18 @@ fn study_writes_one_row_per_run() {
     let rates: Vec<f64> = rows.iter().map(|r| r[qi].parse().unwrap()).collect();
     assert_eq!(rates, vec![1e-7, 5e-7, 1e-6]);
     assert!(out.join("study.md").exists());
+    assert!(std::fs::read(out.join("study.png"))
+        .unwrap()
+        .starts_with(b"\x89PNG"));
+    // run again: the finished runs are read back, not rerun, and give the same table (its
+    // wall_time_s column would differ for a rerun)
+    let st = bin()
+        .args(["study", "rate", "--seeds", "1", "--jobs", "2"])
+        .args(["--width", "3e-3", "--height", "3e-3", "--t-max", "5e-5"])
+        .arg("--out")
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    assert_eq!(std::fs::read_to_string(out.join("study.csv")).unwrap(), csv);
 }

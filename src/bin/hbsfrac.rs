@@ -515,7 +515,9 @@ fn cmd_calibrate(a: CalArgs) -> Result<(), Error> {
 }
 
 /// Run `jobs` (name, parameters) on worker threads, one thread per run (a run's numbers do
-/// not depend on it), writing each run's outputs into `out/name`. Results in job order.
+/// not depend on it), writing each run's outputs into `out/name`. A run whose directory
+/// already holds a finished summary of the same parameters is read back instead of run, so an
+/// interrupted study resumes. Results in job order.
 fn run_jobs(
     jobs: Vec<(String, Params)>,
     o: &RunOptions,
@@ -547,6 +549,16 @@ fn run_jobs(
                     let mut p = p.clone();
                     p.numerics.threads = 1;
                     p.validate()?;
+                    // a finished run of the same parameters is not run again (resume)
+                    let dir = out.join(name);
+                    if let Some(s) = std::fs::read_to_string(dir.join("summary.json"))
+                        .ok()
+                        .and_then(|t| serde_json::from_str::<Summary>(&t).ok())
+                        .filter(|s| s.params == p && s.finished)
+                    {
+                        report(name, &s);
+                        return Ok(s);
+                    }
                     let (sim, s) = run_one(p, o, true)?;
                     hbsfrac::io::write_outputs(&out.join(name), &sim, &s)?;
                     report(name, &s);
@@ -686,6 +698,38 @@ fn cmd_study(a: StudyArgs) -> Result<(), Error> {
         a.sigma_t_a / 1e6,
         a.sigma_t_b
     ));
+    let (label, xs): (&str, Vec<f64>) = match which {
+        Study::Saturation => (
+            "hydrate saturation Sh",
+            rows.iter().map(|r| r.measured_saturation).collect(),
+        ),
+        Study::Stress => (
+            "sigma_x (MPa)",
+            rows.iter().map(|r| r.sigma_x_pa / 1e6).collect(),
+        ),
+        Study::Rate => (
+            "injection rate (1e-7 m^3/s)",
+            rows.iter().map(|r| r.injection_rate_m3s / 1e-7).collect(),
+        ),
+    };
+    let plot_pts: Vec<(f64, Option<f64>, f64, f64)> = rows
+        .iter()
+        .zip(&xs)
+        .map(|(r, &x)| {
+            (
+                x,
+                r.breakdown_pressure_pa,
+                r.peak_pressure_pa,
+                kirsch(sigma_t(r.measured_saturation), r.sigma_x_pa, r.sigma_y_pa),
+            )
+        })
+        .collect();
+    let fit = if which == Study::Saturation {
+        fit_exponential(&pts)
+    } else {
+        None
+    };
+    hbsfrac::plot::study(&a.out.join("study.png"), label, &plot_pts, fit)?;
     std::fs::write(a.out.join("study.md"), &md).map_err(|e| Error::io("study.md", e))?;
     println!("{md}");
     Ok(())
