@@ -79,15 +79,16 @@ fn small_sample_breaks_down_and_fractures_along_the_largest_stress() {
     }
 }
 
-/// The same parameters and seed give the same state and pressures on 1 and 2 threads.
+/// The same parameters and seed give the same state and pressures on 1 and 2 threads, and
+/// with a freshly prepared sample or one from the cache.
 #[test]
 fn hf_is_reproducible_across_thread_counts() {
-    let go = |threads: usize| {
+    let go = |threads: usize, use_cache: bool| {
         let mut p = small(0.3, 1e6, 2.5e6);
         p.hf.width = 3e-3;
         p.hf.height = 3e-3;
         p.numerics.threads = threads;
-        let mut sim = Simulation::new(p).unwrap();
+        let mut sim = Simulation::with_options(p, &RunOptions { use_cache }).unwrap();
         sim.advance(3000).unwrap();
         let pr = match &sim.scene {
             SceneState::Hf(h) => h.fluid.dom.pressure.clone(),
@@ -95,8 +96,8 @@ fn hf_is_reproducible_across_thread_counts() {
         };
         (sim.state_hash(), pr)
     };
-    let (h1, p1) = go(1);
-    let (h2, p2) = go(2);
+    let (h1, p1) = go(1, false);
+    let (h2, p2) = go(2, true);
     assert_eq!(h1, h2);
     assert_eq!(p1.len(), p2.len());
     assert!(p1.iter().zip(&p2).all(|(a, b)| a.to_bits() == b.to_bits()));

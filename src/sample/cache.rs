@@ -77,7 +77,10 @@ pub fn key(params: &Params, stage: &str, width: f64, height: f64, extra: &str) -
 }
 
 /// Load the sample for `key` from the cache, or make it with `make` and store it.
-/// Returns the sample and whether it came from the cache.
+/// Returns the sample and whether it came from the cache. A freshly made sample is returned
+/// as it would be read back (serialised and restored, whether or not the cache is on), so a
+/// run continues from the same state either way: what serialisation drops (neighbour-list
+/// bookkeeping, contact outputs) is rebuilt at the same point in both cases.
 pub fn cached(
     params: &Params,
     key: &str,
@@ -100,25 +103,31 @@ pub fn cached(
         }
     }
     let sample = make()?;
-    if let (Some(d), Some(p)) = (dir, path) {
-        // a cache that cannot be written is not an error: the run goes on without it
-        let _ = store(&d, &p, key, &sample);
-    }
-    Ok((sample, false))
-}
-
-fn store(dir: &PathBuf, path: &PathBuf, key: &str, sample: &Sample) -> Result<()> {
-    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir.display().to_string(), e))?;
     let stored = Stored {
         key: key.to_string(),
-        sample: sample.clone(),
+        sample,
     };
     let bytes = serde_json::to_vec(&stored).map_err(|e| Error::Data {
-        path: path.display().to_string(),
+        path: key.to_string(),
         what: e.to_string(),
     })?;
+    if let (Some(d), Some(p)) = (dir, path) {
+        // a cache that cannot be written is not an error: the run goes on without it
+        let _ = store(&d, &p, &bytes);
+    }
+    let back: Stored = serde_json::from_slice(&bytes).map_err(|e| Error::Data {
+        path: key.to_string(),
+        what: e.to_string(),
+    })?;
+    let mut s = back.sample;
+    s.world.restore(Laws::new(&params.material));
+    Ok((s, false))
+}
+
+fn store(dir: &PathBuf, path: &PathBuf, bytes: &[u8]) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir.display().to_string(), e))?;
     let tmp = path.with_extension(format!("tmp{}", std::process::id()));
-    std::fs::write(&tmp, &bytes).map_err(|e| Error::io(tmp.display().to_string(), e))?;
+    std::fs::write(&tmp, bytes).map_err(|e| Error::io(tmp.display().to_string(), e))?;
     std::fs::rename(&tmp, path).map_err(|e| Error::io(path.display().to_string(), e))?;
     Ok(())
 }
