@@ -109,32 +109,55 @@ pub fn write_outputs(dir: &Path, sim: &Simulation, summary: &Summary) -> Result<
     write(&dir.join("curve.csv"), &s)
 }
 
-/// Legacy-VTK polydata of the particles (points with radius, kind, displacement-free), for
+/// Legacy-VTK polydata header, the points as vertices, and the POINT_DATA line.
+fn vtk_point_cloud(title: &str, pts: &[(f64, f64)]) -> String {
+    let n = pts.len();
+    let mut s = format!("# vtk DataFile Version 3.0\n{title}\nASCII\nDATASET POLYDATA\n");
+    let _ = writeln!(s, "POINTS {n} double");
+    for (x, y) in pts {
+        let _ = writeln!(s, "{x:e} {y:e} 0");
+    }
+    let _ = writeln!(s, "VERTICES {n} {}", 2 * n);
+    for i in 0..n {
+        let _ = writeln!(s, "1 {i}");
+    }
+    let _ = writeln!(s, "POINT_DATA {n}");
+    s
+}
+
+/// One SCALARS block of a legacy-VTK data section.
+fn vtk_scalars<T: std::fmt::Display>(
+    s: &mut String,
+    name: &str,
+    ty: &str,
+    v: impl Iterator<Item = T>,
+) {
+    let _ = writeln!(s, "SCALARS {name} {ty} 1\nLOOKUP_TABLE default");
+    for x in v {
+        let _ = writeln!(s, "{x}");
+    }
+}
+
+/// Legacy-VTK points of the particles with their radius and kind (1 = hydrate), for
 /// ParaView: glyph the points with spheres scaled by `radius`.
 pub fn vtk_particles(sim: &Simulation) -> String {
     let p = &sim.world.p;
-    let mut s =
-        String::from("# vtk DataFile Version 3.0\nhbsfrac particles\nASCII\nDATASET POLYDATA\n");
-    let _ = writeln!(s, "POINTS {} double", p.len());
-    for x in &p.pos {
-        let _ = writeln!(s, "{:e} {:e} 0", x.x, x.y);
-    }
-    let _ = writeln!(s, "VERTICES {} {}", p.len(), 2 * p.len());
-    for i in 0..p.len() {
-        let _ = writeln!(s, "1 {i}");
-    }
-    let _ = writeln!(
-        s,
-        "POINT_DATA {}\nSCALARS radius double 1\nLOOKUP_TABLE default",
-        p.len()
+    let pts: Vec<(f64, f64)> = p.pos.iter().map(|x| (x.x, x.y)).collect();
+    let mut s = vtk_point_cloud("hbsfrac particles", &pts);
+    vtk_scalars(
+        &mut s,
+        "radius",
+        "double",
+        p.radius.iter().map(|r| format!("{r:e}")),
     );
-    for r in &p.radius {
-        let _ = writeln!(s, "{r:e}");
-    }
-    s.push_str("SCALARS hydrate int 1\nLOOKUP_TABLE default\n");
-    for k in &p.kind {
-        let _ = writeln!(s, "{}", (*k == crate::model::Kind::Hydrate) as i32);
-    }
+    vtk_scalars(
+        &mut s,
+        "hydrate",
+        "int",
+        p.kind
+            .iter()
+            .map(|k| (*k == crate::model::Kind::Hydrate) as i32),
+    );
     s
 }
 
@@ -142,37 +165,31 @@ pub fn vtk_particles(sim: &Simulation) -> String {
 /// (0 s_s, 1 s_h, 2 h_h) and time.
 pub fn vtk_cracks(sim: &Simulation) -> String {
     let r = &sim.monitor.records;
-    let mut s =
-        String::from("# vtk DataFile Version 3.0\nhbsfrac microcracks\nASCII\nDATASET POLYDATA\n");
-    let _ = writeln!(s, "POINTS {} double", r.len());
-    for c in r {
-        let _ = writeln!(s, "{:e} {:e} 0", c.x, c.y);
-    }
-    let _ = writeln!(s, "VERTICES {} {}", r.len(), 2 * r.len());
-    for i in 0..r.len() {
-        let _ = writeln!(s, "1 {i}");
-    }
-    let _ = writeln!(
-        s,
-        "POINT_DATA {}\nSCALARS mode int 1\nLOOKUP_TABLE default",
-        r.len()
+    let pts: Vec<(f64, f64)> = r.iter().map(|c| (c.x, c.y)).collect();
+    let mut s = vtk_point_cloud("hbsfrac microcracks", &pts);
+    vtk_scalars(
+        &mut s,
+        "mode",
+        "int",
+        r.iter()
+            .map(|c| (c.mode == crate::model::CrackMode::Shear) as i32),
     );
-    for c in r {
-        let _ = writeln!(s, "{}", (c.mode == crate::model::CrackMode::Shear) as i32);
-    }
-    s.push_str("SCALARS contact_type int 1\nLOOKUP_TABLE default\n");
-    for c in r {
-        let t = match c.contact_type {
+    vtk_scalars(
+        &mut s,
+        "contact_type",
+        "int",
+        r.iter().map(|c| match c.contact_type {
             crate::model::ContactType::SS => 0,
             crate::model::ContactType::SH => 1,
             crate::model::ContactType::HH => 2,
-        };
-        let _ = writeln!(s, "{t}");
-    }
-    s.push_str("SCALARS time_s double 1\nLOOKUP_TABLE default\n");
-    for c in r {
-        let _ = writeln!(s, "{:e}", c.time);
-    }
+        }),
+    );
+    vtk_scalars(
+        &mut s,
+        "time_s",
+        "double",
+        r.iter().map(|c| format!("{:e}", c.time)),
+    );
     s
 }
 
@@ -200,20 +217,20 @@ pub fn vtk_network(sim: &Simulation, h: &crate::scenes::Hf) -> String {
         }
         s.push('\n');
     }
-    let _ = writeln!(
-        s,
-        "CELL_DATA {nd}\nSCALARS pressure_pa double 1\nLOOKUP_TABLE default"
+    let _ = writeln!(s, "CELL_DATA {nd}");
+    let e = |v: &f64| format!("{v:e}");
+    vtk_scalars(
+        &mut s,
+        "pressure_pa",
+        "double",
+        f.dom.pressure.iter().map(e),
     );
-    for d in 0..nd {
-        let _ = writeln!(s, "{:e}", f.dom.pressure[d]);
-    }
-    s.push_str("SCALARS volume_m3 double 1\nLOOKUP_TABLE default\n");
-    for d in 0..nd {
-        let _ = writeln!(s, "{:e}", f.dom.volume[d]);
-    }
-    s.push_str("SCALARS drained int 1\nLOOKUP_TABLE default\n");
-    for d in 0..nd {
-        let _ = writeln!(s, "{}", f.dom.drained[d] as i32);
-    }
+    vtk_scalars(&mut s, "volume_m3", "double", f.dom.volume.iter().map(e));
+    vtk_scalars(
+        &mut s,
+        "drained",
+        "int",
+        f.dom.drained.iter().map(|&b| b as i32),
+    );
     s
 }

@@ -175,20 +175,7 @@ impl Simulation {
                 let key = cache::key(&params, "hf", w, h, &extra);
                 cache::cached(&params, &key, opts.use_cache, || {
                     let (mut s, _) = bonded()?;
-                    let c = Vec2::new(
-                        0.5 * (s.world.walls[0].pos + s.world.walls[1].pos),
-                        0.5 * (s.world.walls[2].pos + s.world.walls[3].pos),
-                    );
-                    sample::remove_hole(&mut s.world, c, hp.hole_radius);
-                    let steps0 = s.world.steps;
-                    sample::consolidate(
-                        &mut s.world,
-                        &params,
-                        hp.sigma_x,
-                        hp.sigma_y,
-                        &mut s.prep_cracks,
-                    )?;
-                    s.prep_steps += s.world.steps - steps0;
+                    sample::cut_hole_and_consolidate(&mut s, &params)?;
                     Ok(s)
                 })?
             } else {

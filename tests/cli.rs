@@ -231,14 +231,17 @@ fn hf_run_writes_its_outputs() {
 #[test]
 fn study_writes_one_row_per_run() {
     let out = tmp("study");
-    let st = bin()
-        .args(["study", "rate", "--seeds", "1", "--jobs", "2"])
-        .args(["--width", "3e-3", "--height", "3e-3", "--t-max", "5e-5"])
-        .arg("--out")
-        .arg(&out)
-        .status()
-        .unwrap();
-    assert!(st.success());
+    let study = || {
+        let st = bin()
+            .args(["study", "rate", "--seeds", "1", "--jobs", "2"])
+            .args(["--width", "3e-3", "--height", "3e-3", "--t-max", "5e-5"])
+            .arg("--out")
+            .arg(&out)
+            .status()
+            .unwrap();
+        assert!(st.success());
+    };
+    study();
     let csv = std::fs::read_to_string(out.join("study.csv")).unwrap();
     let mut lines = csv.lines();
     let head: Vec<&str> = lines.next().unwrap().split(',').collect();
@@ -274,13 +277,6 @@ fn study_writes_one_row_per_run() {
         .starts_with(b"\x89PNG"));
     // run again: the finished runs are read back, not rerun, and give the same table (its
     // wall_time_s column would differ for a rerun)
-    let st = bin()
-        .args(["study", "rate", "--seeds", "1", "--jobs", "2"])
-        .args(["--width", "3e-3", "--height", "3e-3", "--t-max", "5e-5"])
-        .arg("--out")
-        .arg(&out)
-        .status()
-        .unwrap();
-    assert!(st.success());
+    study();
     assert_eq!(std::fs::read_to_string(out.join("study.csv")).unwrap(), csv);
 }

@@ -157,16 +157,16 @@ fn merging_conserves_fluid_mass() {
         f.geom
             .raw_volume
             .iter()
-            .zip(&f.geom.volume)
+            .zip(&f.dom.volume)
             .filter(|(r, v)| r < v)
             .count(),
         f.geom
             .raw_volume
             .iter()
-            .zip(&f.geom.volume)
+            .zip(&f.dom.volume)
             .map(|(r, v)| v - r)
             .sum::<f64>(),
-        f.geom.volume.iter().sum::<f64>()
+        f.dom.volume.iter().sum::<f64>()
     );
 }
 

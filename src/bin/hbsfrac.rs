@@ -497,9 +497,8 @@ fn cmd_calibrate(a: CalArgs) -> Result<(), Error> {
         ));
         fit_pts.push((sh, mean));
     }
-    let (pa, pb) = exp_fit(&paper);
-    if fit_pts.len() >= 2 {
-        let (fa, fb) = exp_fit(&fit_pts);
+    let (pa, pb) = hbsfrac::study::fit_exponential(&paper).expect("four distinct points");
+    if let Some((fa, fb)) = hbsfrac::study::fit_exponential(&fit_pts) {
         md.push_str(&format!(
             "\nFit: sigma_t = {:.3} MPa * exp({:.3} * Sh) (the paper's four points: {:.3} MPa * exp({:.3} * Sh))\n",
             fa / 1e6,
@@ -733,18 +732,6 @@ fn cmd_study(a: StudyArgs) -> Result<(), Error> {
     std::fs::write(a.out.join("study.md"), &md).map_err(|e| Error::io("study.md", e))?;
     println!("{md}");
     Ok(())
-}
-
-/// Least-squares fit of ln(y) = ln(a) + b*x.
-fn exp_fit(pts: &[(f64, f64)]) -> (f64, f64) {
-    let n = pts.len() as f64;
-    let sx: f64 = pts.iter().map(|p| p.0).sum();
-    let sy: f64 = pts.iter().map(|p| p.1.ln()).sum();
-    let sxx: f64 = pts.iter().map(|p| p.0 * p.0).sum();
-    let sxy: f64 = pts.iter().map(|p| p.0 * p.1.ln()).sum();
-    let b = (n * sxy - sx * sy) / (n * sxx - sx * sx);
-    let a = ((sy - b * sx) / n).exp();
-    (a, b)
 }
 
 fn cmd_bench(a: BenchArgs) -> Result<(), Error> {

@@ -221,11 +221,7 @@ impl World {
             .map(|w| {
                 (0..n as u32)
                     .filter(|&i| {
-                        let c = match w.axis {
-                            Axis::X => self.p.pos[i as usize].x,
-                            Axis::Y => self.p.pos[i as usize].y,
-                        };
-                        w.overlap(c, self.p.radius[i as usize]) > -self.skin
+                        w.overlap_at(self.p.pos[i as usize], self.p.radius[i as usize]) > -self.skin
                     })
                     .collect()
             })
@@ -471,11 +467,7 @@ impl World {
             w.contacts = 0;
             for &i in near {
                 let i = i as usize;
-                let c = match w.axis {
-                    Axis::X => self.p.pos[i].x,
-                    Axis::Y => self.p.pos[i].y,
-                };
-                let ov = w.overlap(c, self.p.radius[i]);
+                let ov = w.overlap_at(self.p.pos[i], self.p.radius[i]);
                 if ov > 0.0 {
                     let f = kw * ov;
                     match w.axis {
@@ -605,11 +597,7 @@ impl World {
         for (w, near) in self.walls.iter().zip(&self.wall_near) {
             for &i in near {
                 let i = i as usize;
-                let c = match w.axis {
-                    Axis::X => self.p.pos[i].x,
-                    Axis::Y => self.p.pos[i].y,
-                };
-                let ov = w.overlap(c, self.p.radius[i]);
+                let ov = w.overlap_at(self.p.pos[i], self.p.radius[i]);
                 if ov > 0.0 {
                     e += 0.5 * kw * ov * ov;
                 }

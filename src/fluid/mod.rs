@@ -15,7 +15,6 @@ pub mod solver;
 use crate::engine::World;
 use crate::error::{Error, Result};
 use crate::math::Vec2;
-use crate::model::Axis;
 use crate::params::{FarBoundary, FluidMethod, FluidParams};
 use network::{EdgeSet, Geometry, Topology, Vert};
 use rayon::prelude::*;
@@ -63,14 +62,13 @@ pub struct Fluid {
     /// The network's contacts (planar), and the candidates they were made from.
     pub edges: EdgeSet,
     candidates: EdgeSet,
-    reference: Vec<f64>,
-    excess: Vec<f64>,
     pub stats: FluidStats,
     #[serde(skip)]
     pub topo: Topology,
     #[serde(skip)]
     pub geom: Geometry,
-    #[serde(skip)]
+    /// Contents (reference, excess) and the per-step volumes and pressures. The topology and
+    /// geometry are not serialised: they are retraced from `edges`.
     pub dom: Domains,
     #[serde(skip)]
     ws: Workspace,
@@ -193,8 +191,6 @@ impl Fluid {
             r_delta: 0.0,
             edges,
             candidates,
-            reference: Vec::new(),
-            excess: Vec::new(),
             stats: FluidStats {
                 min_explicit_limit_s: f64::INFINITY,
                 ..Default::default()
@@ -210,7 +206,7 @@ impl Fluid {
         };
         f.after_trace(w);
         let nd = f.topo.domains();
-        f.dom.reference = f.geom.volume.clone();
+        f.dom.reference = f.dom.volume.clone();
         f.dom.excess = vec![0.0; nd];
         f.dom.update_pressures(f.params.p0, f.kf());
         Ok(f)
@@ -228,8 +224,13 @@ impl Fluid {
     /// Geometry, flags and per-entry tables of a freshly traced topology.
     fn after_trace(&mut self, w: &World) {
         let nd = self.topo.domains();
-        network::geometry(w, &self.topo, self.floor(), &mut self.geom);
-        self.dom.volume = self.geom.volume.clone();
+        network::geometry(
+            w,
+            &self.topo,
+            self.floor(),
+            &mut self.geom,
+            &mut self.dom.volume,
+        );
         self.dom.drained = self
             .topo
             .at_wall
@@ -470,12 +471,7 @@ impl Fluid {
                 let i = p.i as usize;
                 let ri = w.p.radius[i];
                 let (gap, fnc, lp) = if p.j == u32::MAX {
-                    let wall = &w.walls[p.wall as usize];
-                    let c = match wall.axis {
-                        Axis::X => w.p.pos[i].x,
-                        Axis::Y => w.p.pos[i].y,
-                    };
-                    let ov = wall.overlap(c, ri);
+                    let ov = w.walls[p.wall as usize].overlap_at(w.p.pos[i], ri);
                     (-ov, kw * ov.max(0.0), pipe_length(ri, None))
                 } else {
                     let j = p.j as usize;
@@ -513,8 +509,13 @@ impl Fluid {
             }
         }
         if !rebuilt {
-            network::geometry(w, &self.topo, self.floor(), &mut self.geom);
-            self.dom.volume.clone_from(&self.geom.volume);
+            network::geometry(
+                w,
+                &self.topo,
+                self.floor(),
+                &mut self.geom,
+                &mut self.dom.volume,
+            );
         }
         self.refresh_contact_index(w);
         self.conductances(w);
@@ -553,7 +554,7 @@ impl Fluid {
             .geom
             .raw_volume
             .iter()
-            .zip(&self.geom.volume)
+            .zip(&self.dom.volume)
             .filter(|(r, v)| r < v)
             .count();
         if self.dom.pressure.iter().any(|p| !p.is_finite()) {
@@ -615,17 +616,6 @@ impl Fluid {
                 }
             }
         }
-    }
-
-    /// Remove the fluid's loads from the world (when the stage is unplugged).
-    pub fn unload(w: &mut World) {
-        for f in w.p.ext_force.iter_mut() {
-            *f = Vec2::ZERO;
-        }
-        for wall in w.walls.iter_mut() {
-            wall.ext_force = 0.0;
-        }
-        w.extra_stiffness.clear();
     }
 
     /// Steady-state permeability across x (m^2): the domains at the left wall held at `dp`,
@@ -693,12 +683,6 @@ impl Fluid {
             }
         }
         self.dom.update_pressures(self.params.p0, kf);
-    }
-
-    /// Refresh the persistent fields from the working state (before serialising).
-    pub fn sync(&mut self) {
-        self.reference.clone_from(&self.dom.reference);
-        self.excess.clone_from(&self.dom.excess);
     }
 }
 

@@ -94,11 +94,7 @@ pub fn select_edges(w: &World, prev: &EdgeSet, gap_off: f64) -> EdgeSet {
     let mut pw = Vec::new();
     for (kw, wall) in w.walls.iter().enumerate() {
         for &i in w.wall_candidates(kw) {
-            let c = match wall.axis {
-                Axis::X => w.p.pos[i as usize].x,
-                Axis::Y => w.p.pos[i as usize].y,
-            };
-            let ov = wall.overlap(c, w.p.radius[i as usize]);
+            let ov = wall.overlap_at(w.p.pos[i as usize], w.p.radius[i as usize]);
             let key = (kw as u8, i);
             if ov > 0.0 || (ov > -gap_off && prev.pw.binary_search(&key).is_ok()) {
                 pw.push(key);
@@ -667,9 +663,8 @@ pub fn trace(w: &World, edges: &EdgeSet, hole_centre: Option<Vec2>) -> Topology 
 /// Per-step geometry of the domains.
 #[derive(Clone, Debug, Default)]
 pub struct Geometry {
-    /// Domain volumes (floored).
-    pub volume: Vec<f64>,
-    /// Raw volumes before the floor (diagnostic: how often the floor acts).
+    /// Raw volumes before the floor (the floored ones are the domains' volumes; diagnostic:
+    /// how often the floor acts).
     pub raw_volume: Vec<f64>,
     /// Per entry: the chord vector c_out - c_in of a particle vertex (zero otherwise).
     pub chord: Vec<Vec2>,
@@ -715,9 +710,9 @@ fn cap_area(r: f64, depth: f64) -> f64 {
     r * r * libm::acos((h / r).clamp(-1.0, 1.0)) - h * (r * r - h * h).max(0.0).sqrt()
 }
 
-/// Compute volumes, chords and wall lengths at the current positions. `floor` is the volume
-/// floor as a fraction of the domain's polygon area.
-pub fn geometry(w: &World, t: &Topology, floor: f64, g: &mut Geometry) {
+/// Compute volumes (floored, into `volume`), chords and wall lengths at the current
+/// positions. `floor` is the volume floor as a fraction of the domain's polygon area.
+pub fn geometry(w: &World, t: &Topology, floor: f64, g: &mut Geometry, volume: &mut Vec<f64>) {
     let nd = t.domains();
     let per: Vec<(f64, f64, [f64; 4])> = (0..nd)
         .into_par_iter()
@@ -777,12 +772,12 @@ pub fn geometry(w: &World, t: &Topology, floor: f64, g: &mut Geometry) {
             (raw, raw.max(floor * (0.5 * area2).abs()), wl)
         })
         .collect();
-    g.volume.clear();
+    volume.clear();
     g.raw_volume.clear();
     g.wall_len.clear();
     for (raw, v, wl) in per {
         g.raw_volume.push(raw);
-        g.volume.push(v);
+        volume.push(v);
         g.wall_len.push(wl);
     }
     g.chord.clear();

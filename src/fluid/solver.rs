@@ -40,7 +40,7 @@ pub struct SolveStats {
 }
 
 /// The state the update works on. Vectors are indexed by domain.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct Domains {
     pub volume: Vec<f64>,
     /// Reference part R_d of the content (fixed while the domain exists).

@@ -1,6 +1,7 @@
 //! Planar, axis-aligned, frictionless walls with a linear normal contact (kn = 2*Ec, from
 //! A = 2r and L = r), and the servo control that holds a wall stress.
 
+use crate::math::Vec2;
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -50,6 +51,15 @@ impl Wall {
     #[inline]
     pub fn overlap(&self, c: f64, r: f64) -> f64 {
         r - self.normal * (c - self.pos)
+    }
+    /// Overlap of a disk centred at `x` with radius r.
+    #[inline]
+    pub fn overlap_at(&self, x: Vec2, r: f64) -> f64 {
+        let c = match self.axis {
+            Axis::X => x.x,
+            Axis::Y => x.y,
+        };
+        self.overlap(c, r)
     }
 }
 

@@ -65,6 +65,33 @@ pub fn box_walls(x0: f64, x1: f64, y0: f64, y1: f64) -> Vec<Wall> {
     ]
 }
 
+/// Centre of the four box walls.
+pub fn box_centre(w: &World) -> Vec2 {
+    Vec2::new(
+        0.5 * (w.walls[0].pos + w.walls[1].pos),
+        0.5 * (w.walls[2].pos + w.walls[3].pos),
+    )
+}
+
+/// Stages 3 and 4 for the hydraulic-fracturing scene: cut the hole of `params.hf` at the box
+/// centre and consolidate to its in-situ stresses (damage to the sample's preparation
+/// cracks).
+pub fn cut_hole_and_consolidate(s: &mut Sample, params: &Params) -> Result<()> {
+    let hp = &params.hf;
+    let c = box_centre(&s.world);
+    remove_hole(&mut s.world, c, hp.hole_radius);
+    let steps0 = s.world.steps;
+    consolidate(
+        &mut s.world,
+        params,
+        hp.sigma_x,
+        hp.sigma_y,
+        &mut s.prep_cracks,
+    )?;
+    s.prep_steps += s.world.steps - steps0;
+    Ok(())
+}
+
 /// Area inside the four box walls.
 pub fn box_area(w: &World) -> f64 {
     (w.walls[1].pos - w.walls[0].pos) * (w.walls[3].pos - w.walls[2].pos)

@@ -77,10 +77,7 @@ impl Hf {
     /// the injection.
     pub fn setup(w: &mut World, params: &Params, sh: f64) -> Result<Self> {
         let cfg = params.hf.clone();
-        let centre = Vec2::new(
-            0.5 * (w.walls[0].pos + w.walls[1].pos),
-            0.5 * (w.walls[2].pos + w.walls[3].pos),
-        );
+        let centre = crate::sample::box_centre(w);
         for (k, s) in [cfg.sigma_x, cfg.sigma_x, cfg.sigma_y, cfg.sigma_y]
             .into_iter()
             .enumerate()
