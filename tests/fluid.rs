@@ -173,9 +173,9 @@ fn merging_conserves_fluid_mass() {
 /// Permeability by steady flow across consolidated samples against k0*(1 - Sh)^2.5: the raw
 /// ratio of the a0 formula is reported, one Sh-independent aperture factor is fitted at Sh = 0
 /// (seeds 1, 2), and with it the measured permeability at Sh = 0.5 on other seeds (3, 4) is
-/// compared with the target. The issue asks for 15 %; the model gives 17-18 % low at Sh = 0.5
-/// on 4 and 6 mm samples (docs/fluid.md), so this test holds it to 25 % and the gap is
-/// reported as open, not hidden.
+/// compared with the target. The issue asks for 15 %; the model gives 18 and 23 % low at
+/// Sh = 0.5 on these seeds (16-20 % on 6 mm samples; docs/fluid.md), so this test holds it to
+/// 25 % and the gap is reported as open, not hidden.
 #[test]
 fn permeability_meets_the_tokyo_target_with_one_factor() {
     use hbsfrac::fluid::permeability::{fit_factor, measure};
