@@ -18,7 +18,7 @@ pub mod scenes;
 pub mod simulation;
 
 pub use params::SceneKind;
-pub use simulation::{RunOptions, Simulation, Summary};
+pub use simulation::{RunOptions, Simulation, Snapshot, Summary};
 pub mod bench;
 pub mod plot;
 pub mod study;

@@ -118,6 +118,41 @@ pub struct HfSummary {
     pub fluid: FluidStats,
 }
 
+/// The whole state of a simulation but its thread pool: what an FMU state holds. A
+/// simulation rebuilt from a snapshot continues bit for bit as the original would.
+#[derive(Clone, Serialize, Deserialize)]
+pub struct Snapshot {
+    pub params: Params,
+    pub world: World,
+    pub scene: SceneState,
+    pub sample: SampleInfo,
+    pub monitor: CrackMonitor,
+    pub prep_monitor: CrackMonitor,
+    pub wall_time: f64,
+    pub steps_at_start: u64,
+    pub region: (Vec2, Vec2),
+    pub debris: usize,
+}
+
+/// Format tag of serialised snapshots (bumped whenever a serialised type changes).
+pub const SNAPSHOT_FORMAT: u32 = 1;
+
+impl Snapshot {
+    /// Binary form (bincode: every f64 bit for bit, infinities and NaN included).
+    pub fn to_bytes(&self) -> Result<Vec<u8>> {
+        bincode::serialize(self).map_err(|e| Error::Data {
+            path: "snapshot".into(),
+            what: e.to_string(),
+        })
+    }
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self> {
+        bincode::deserialize(bytes).map_err(|e| Error::Data {
+            path: "snapshot".into(),
+            what: format!("not a snapshot of this build: {e}"),
+        })
+    }
+}
+
 pub struct Simulation {
     pub params: Params,
     pub world: World,
@@ -220,6 +255,64 @@ impl Simulation {
             region: (Vec2::new(x0, y0), Vec2::new(x1, y1)),
             debris: 0,
         })
+    }
+
+    /// A copy of the whole state (see [`Snapshot`]).
+    pub fn snapshot(&self) -> Snapshot {
+        Snapshot {
+            params: self.params.clone(),
+            world: self.world.clone(),
+            scene: self.scene.clone(),
+            sample: self.sample.clone(),
+            monitor: self.monitor.clone(),
+            prep_monitor: self.prep_monitor.clone(),
+            wall_time: self.wall_time,
+            steps_at_start: self.steps_at_start,
+            region: self.region,
+            debris: self.debris,
+        }
+    }
+
+    /// Put the simulation back into a snapshot's state. The snapshot must come from a
+    /// simulation with the same parameters (the caller checks; the thread pool is kept).
+    pub fn restore(&mut self, s: &Snapshot) {
+        self.params = s.params.clone();
+        self.world = s.world.clone();
+        self.scene = s.scene.clone();
+        self.sample = s.sample.clone();
+        self.monitor = s.monitor.clone();
+        self.prep_monitor = s.prep_monitor.clone();
+        self.wall_time = s.wall_time;
+        self.steps_at_start = s.steps_at_start;
+        self.region = s.region;
+        self.debris = s.debris;
+    }
+
+    /// A simulation from a snapshot, with a new thread pool of `params.numerics.threads`.
+    pub fn from_snapshot(mut s: Snapshot) -> Result<Self> {
+        s.params.validate()?;
+        let pool = build_pool(s.params.numerics.threads)?;
+        let threads = pool.current_num_threads();
+        s.world.laws = crate::model::Laws::new(&s.params.material);
+        Ok(Simulation {
+            params: s.params,
+            world: s.world,
+            scene: s.scene,
+            sample: s.sample,
+            monitor: s.monitor,
+            prep_monitor: s.prep_monitor,
+            pool,
+            threads,
+            wall_time: s.wall_time,
+            steps_at_start: s.steps_at_start,
+            region: s.region,
+            debris: s.debris,
+        })
+    }
+
+    /// Run `f` on this simulation's own thread pool.
+    pub fn install<R: Send>(&self, f: impl FnOnce() -> R + Send) -> R {
+        self.pool.install(f)
     }
 
     /// Advance by up to `n` cycles. Returns true when the scene has finished.

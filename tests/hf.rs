@@ -195,3 +195,44 @@ fn lame_at(sh: f64) {
         "Sh {sh}: du/dp {measured:e} vs Lame {lame:e}"
     );
 }
+
+/// A snapshot taken mid-injection, serialised to bytes and restored into a new simulation
+/// (its own thread pool, another thread count), continues bit for bit: the whole serialised
+/// state after 4000 more cycles is byte-identical to the original's. Restoring a snapshot
+/// in place (a rollback) does the same.
+#[test]
+fn snapshot_round_trip_continues_bitwise() {
+    let mut p = small(0.3, 1e6, 2.5e6);
+    p.hf.width = 3e-3;
+    p.hf.height = 3e-3;
+    p.fluid.k0 = 1e-16;
+    let mut sim = Simulation::new(p).unwrap();
+    sim.advance(2500).unwrap();
+    let bytes = sim.snapshot().to_bytes().unwrap();
+    let at = sim.snapshot();
+    sim.advance(4000).unwrap();
+    let state = |s: &Simulation| {
+        let mut snap = s.snapshot();
+        snap.wall_time = 0.0;
+        snap.to_bytes().unwrap()
+    };
+    let reference = state(&sim);
+    let SceneState::Hf(h) = &sim.scene else {
+        unreachable!()
+    };
+    assert!(h.fluid.hole_pressure() > 0.0);
+    let mut snap = hbsfrac::Snapshot::from_bytes(&bytes).unwrap();
+    snap.params.numerics.threads = 2;
+    let mut other = Simulation::from_snapshot(snap).unwrap();
+    other.advance(4000).unwrap();
+    let mut b = state(&other);
+    // the thread count is a parameter of the copy only
+    let mut snap_b = hbsfrac::Snapshot::from_bytes(&b).unwrap();
+    snap_b.params.numerics.threads = 1;
+    b = snap_b.to_bytes().unwrap();
+    assert!(b == reference, "restored continuation differs");
+    sim.restore(&at);
+    sim.advance(4000).unwrap();
+    assert!(state(&sim) == reference, "rolled-back continuation differs");
+    assert!(hbsfrac::Snapshot::from_bytes(&bytes[..bytes.len() / 2]).is_err());
+}

@@ -58,38 +58,24 @@ pub struct World {
     pub servo_alpha: f64,
     pub wall_step_fraction: f64,
     /// Failures of the last step.
-    #[serde(skip)]
     pub failures: Vec<BondFailure>,
-    #[serde(skip)]
     ref_pos: Vec<Vec2>,
-    #[serde(skip)]
     ref_walls: Vec<f64>,
-    #[serde(skip)]
     adj_start: Vec<u32>,
-    #[serde(skip)]
     adj: Vec<u32>,
-    #[serde(skip)]
     wall_near: Vec<Vec<u32>>,
-    #[serde(skip, default = "yes")]
     needs_rebuild: bool,
     /// Kinetic energy at the full step (set when `track_energy`).
-    #[serde(skip)]
     pub track_energy: bool,
-    #[serde(skip)]
     pub kinetic_full: f64,
     /// Number of neighbour-list rebuilds (a performance counter).
-    #[serde(skip)]
     pub rebuilds: u64,
     /// Extra translational stiffness per particle from stages outside the engine (the fluid:
     /// a pressurised domain acts as a spring on the particles bounding it). Used by the time
     /// step when its length matches the particle count.
-    #[serde(skip)]
     pub extra_stiffness: Vec<f64>,
 }
 
-fn yes() -> bool {
-    true
-}
 fn default_laws() -> Laws {
     Laws::new(&crate::params::Material::default())
 }

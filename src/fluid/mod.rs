@@ -63,22 +63,16 @@ pub struct Fluid {
     pub edges: EdgeSet,
     candidates: EdgeSet,
     pub stats: FluidStats,
-    #[serde(skip)]
     pub topo: Topology,
-    #[serde(skip)]
     pub geom: Geometry,
-    /// Contents (reference, excess) and the per-step volumes and pressures. The topology and
-    /// geometry are not serialised: they are retraced from `edges`.
+    /// Contents (reference, excess) and the per-step volumes and pressures. Everything,
+    /// the solver's workspace and warm start included, is serialised, so a restored stage
+    /// continues bit for bit.
     pub dom: Domains,
-    #[serde(skip)]
     ws: Workspace,
-    #[serde(skip)]
     pipes: Vec<Pipe>,
-    #[serde(skip)]
     contact_idx: Vec<u32>,
-    #[serde(skip)]
     contact_epoch: u64,
-    #[serde(skip)]
     entry_domain: Vec<u32>,
 }
 

@@ -28,7 +28,9 @@ const CORNER_TAG: u64 = 2 << 40;
 pub const NONE: u32 = u32::MAX;
 
 /// A vertex of the network, encoded so that the same vertex has the same key across rebuilds.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
 pub enum Vert {
     Particle(u32),
     /// The node where particle `1` touches wall `0`.
@@ -223,7 +225,7 @@ fn remove_crossings(w: &World, pp: &mut Vec<(u32, u32)>, strength: &[f64]) {
 }
 
 /// One corner of a domain's loop: the loop arrives at `v` from `prev` and leaves to `next`.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Entry {
     pub prev: Vert,
     pub v: Vert,
@@ -231,7 +233,7 @@ pub struct Entry {
 }
 
 /// A pipe of the network: a particle pair or a particle-wall contact between two domains.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 pub struct NetPipe {
     pub a: u32,
     pub b: u32,
@@ -242,7 +244,7 @@ pub struct NetPipe {
 }
 
 /// The traced network: domains as loops of entries, pipes, and how to find them again.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct Topology {
     /// Entries of domain d: `entries[start[d]..start[d + 1]]` (its loops one after another).
     pub start: Vec<u32>,
@@ -661,7 +663,7 @@ pub fn trace(w: &World, edges: &EdgeSet, hole_centre: Option<Vec2>) -> Topology 
 }
 
 /// Per-step geometry of the domains.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct Geometry {
     /// Raw volumes before the floor (the floored ones are the domains' volumes; diagnostic:
     /// how often the floor acts).

@@ -23,7 +23,7 @@
 use crate::error::{Error, Result};
 
 /// One pipe between domains a and b with conductance c (m^3/(Pa s) per metre).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Pipe {
     pub a: u32,
     pub b: u32,
@@ -74,7 +74,7 @@ impl Domains {
 
 /// Scratch space of the implicit solve, kept between steps: the sparsity pattern of the
 /// matrix (rebuilt when the network's structure changes) and the vectors of the iteration.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct Workspace {
     /// Structure epoch the pattern was built for.
     epoch: Option<u64>,

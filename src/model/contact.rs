@@ -150,21 +150,14 @@ pub struct Contact {
     pub mb: f64,
     /// Results of the last evaluation: normal force of the linear part or interface
     /// (compression +), bond normal force (tension +), force on j, moments on i and j.
-    #[serde(skip)]
     pub fn_: f64,
-    #[serde(skip)]
     pub fbn: f64,
-    #[serde(skip)]
     pub force_j: Vec2,
-    #[serde(skip)]
     pub mom_i: f64,
-    #[serde(skip)]
     pub mom_j: f64,
     /// Set by the evaluation in the step the bond failed.
-    #[serde(skip)]
     pub failed: Option<CrackMode>,
     /// Strain energy released when the bond failed (J per metre of thickness).
-    #[serde(skip)]
     pub released: f64,
 }
 

@@ -29,12 +29,9 @@ pub struct Particles {
     pub imass: Vec<f64>,
     pub iinertia: Vec<f64>,
     /// Net force and moment of the last step (contacts, walls and external loads; no damping).
-    #[serde(skip)]
     pub force: Vec<Vec2>,
-    #[serde(skip)]
     pub moment: Vec<f64>,
     /// External loads added to the contact forces (the fluid pressure in hydraulic fracturing).
-    #[serde(skip)]
     pub ext_force: Vec<Vec2>,
 }
 

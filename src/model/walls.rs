@@ -18,16 +18,12 @@ pub struct Wall {
     pub normal: f64,
     pub vel: f64,
     /// Total normal force the particles exert on the wall (N per metre), last step.
-    #[serde(skip)]
     pub force: f64,
     /// Sum of the normal stiffnesses of its contacts, last step.
-    #[serde(skip)]
     pub stiffness: f64,
-    #[serde(skip)]
     pub contacts: u32,
     /// Force on the wall from outside the contact pass (fluid pressure), N per metre, along
     /// the same sign as `force` (pushing the wall away from the particles).
-    #[serde(skip)]
     pub ext_force: f64,
     /// Servo target stress (Pa), when servo-controlled.
     pub servo: Option<f64>,
