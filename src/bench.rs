@@ -32,7 +32,9 @@ pub fn dem_throughput(p: &Params, size: f64, steps: u64, use_cache: bool) -> Res
     let pool = b.build().expect("thread pool");
     pool.install(|| {
         let key = cache::key(p, "bonded", size, size, "");
-        let (s, _) = cache::cached(p, &key, use_cache, || sample::prepare_bonded(p, size, size))?;
+        let (s, _) = cache::cached(p, &key, use_cache, &[], None, || {
+            sample::prepare_bonded(p, size, size)
+        })?;
         let mut w = s.world;
         w.set_density_scaling(false);
         w.walls[0].servo = Some(1e6);

@@ -5,6 +5,7 @@
 pub mod engine;
 pub mod error;
 pub mod fluid;
+pub mod fmi;
 pub mod math;
 pub mod model;
 pub mod params;

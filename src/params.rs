@@ -14,6 +14,9 @@ use serde::{Deserialize, Serialize};
 /// sediment with hydrate in its pores) stops meaning what it says.
 pub const SH_MAX: f64 = 0.75;
 
+/// Largest injection rate accepted (m^3/s per metre).
+pub const MAX_RATE: f64 = 1e-3;
+
 /// Which scene to run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
@@ -433,6 +436,10 @@ pub struct HfParams {
     pub sigma_y: f64,
     /// Injection rate Q (m^3/s per metre of thickness).
     pub injection_rate: f64,
+    /// Optional injection-rate schedule: (injection time s, rate m^3/s) points, linearly
+    /// interpolated and held constant beyond the ends; when given it replaces
+    /// `injection_rate`. Times strictly increasing.
+    pub rate_schedule: Vec<(f64, f64)>,
     /// AE window (s).
     pub ae_window: f64,
     /// Breakdown: the hole pressure has fallen this fraction below its running maximum after
@@ -461,6 +468,7 @@ impl Default for HfParams {
             sigma_x: 1.0e6,
             sigma_y: 2.5e6,
             injection_rate: 5e-7,
+            rate_schedule: Vec::new(),
             ae_window: 5e-4,
             breakdown_drop: 0.15,
             hole_crack_distance: 4.0e-4,
@@ -768,7 +776,21 @@ impl Params {
         c.range("hole_radius", h.hole_radius, rmax, 0.5 * half, false)?;
         c.range("sigma_x", h.sigma_x, 1e3, 1e8, false)?;
         c.range("sigma_y", h.sigma_y, 1e3, 1e8, false)?;
-        c.range("injection_rate", h.injection_rate, 0.0, 1.0, true)?;
+        c.range("injection_rate", h.injection_rate, 0.0, MAX_RATE, false)?;
+        for (k, &(t, q)) in h.rate_schedule.iter().enumerate() {
+            c.range(&format!("rate_schedule[{k}].time"), t, 0.0, 1e3, false)?;
+            c.range(&format!("rate_schedule[{k}].rate"), q, 0.0, MAX_RATE, false)?;
+            if k > 0 && t <= h.rate_schedule[k - 1].0 {
+                return Err(Error::param(
+                    &format!("hf.rate_schedule[{k}].time"),
+                    t,
+                    format!(
+                        "times must increase strictly (the previous point is at {:e} s)",
+                        h.rate_schedule[k - 1].0
+                    ),
+                ));
+            }
+        }
         c.positive("ae_window", h.ae_window, 10.0)?;
         c.range("breakdown_drop", h.breakdown_drop, 0.0, 0.99, true)?;
         c.range(

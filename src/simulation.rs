@@ -17,11 +17,19 @@ use std::time::Instant;
 pub struct RunOptions {
     /// Read and write the on-disk sample cache.
     pub use_cache: bool,
+    /// Read-only directories searched for prepared samples (an FMU's resources).
+    pub sample_dirs: Vec<std::path::PathBuf>,
+    /// Also write the scene's prepared sample file into this directory (FMU packaging).
+    pub export_sample: Option<std::path::PathBuf>,
 }
 
 impl Default for RunOptions {
     fn default() -> Self {
-        RunOptions { use_cache: true }
+        RunOptions {
+            use_cache: true,
+            sample_dirs: Vec::new(),
+            export_sample: None,
+        }
     }
 }
 
@@ -134,22 +142,43 @@ pub struct Snapshot {
     pub debris: usize,
 }
 
+/// Cycles between two health checks of the state.
+pub const HEALTH_INTERVAL: u64 = 500;
+
 /// Format tag of serialised snapshots (bumped whenever a serialised type changes).
 pub const SNAPSHOT_FORMAT: u32 = 1;
 
+/// The binary encoding of snapshots and FMU states: bincode, fixed-width little-endian
+/// integers, every f64 bit for bit (infinities and NaN included), reading at most `limit`
+/// bytes (so a damaged length prefix cannot ask for a huge allocation).
+pub fn bincode_options(limit: u64) -> impl bincode::Options + Copy {
+    use bincode::Options;
+    bincode::DefaultOptions::new()
+        .with_fixint_encoding()
+        .with_little_endian()
+        .allow_trailing_bytes()
+        .with_limit(limit)
+}
+
 impl Snapshot {
-    /// Binary form (bincode: every f64 bit for bit, infinities and NaN included).
+    /// Binary form (see [`bincode_options`]).
     pub fn to_bytes(&self) -> Result<Vec<u8>> {
-        bincode::serialize(self).map_err(|e| Error::Data {
-            path: "snapshot".into(),
-            what: e.to_string(),
-        })
+        use bincode::Options;
+        bincode_options(u64::MAX)
+            .serialize(self)
+            .map_err(|e| Error::Data {
+                path: "snapshot".into(),
+                what: e.to_string(),
+            })
     }
     pub fn from_bytes(bytes: &[u8]) -> Result<Self> {
-        bincode::deserialize(bytes).map_err(|e| Error::Data {
-            path: "snapshot".into(),
-            what: format!("not a snapshot of this build: {e}"),
-        })
+        use bincode::Options;
+        bincode_options(bytes.len() as u64)
+            .deserialize(bytes)
+            .map_err(|e| Error::Data {
+                path: "snapshot".into(),
+                what: format!("not a snapshot of this build: {e}"),
+            })
     }
 }
 
@@ -160,7 +189,7 @@ pub struct Simulation {
     pub sample: SampleInfo,
     pub monitor: CrackMonitor,
     pub prep_monitor: CrackMonitor,
-    pool: rayon::ThreadPool,
+    pool: Pool,
     threads: usize,
     wall_time: f64,
     steps_at_start: u64,
@@ -168,13 +197,54 @@ pub struct Simulation {
     debris: usize,
 }
 
-fn build_pool(threads: usize) -> Result<rayon::ThreadPool> {
-    let mut b = rayon::ThreadPoolBuilder::new();
+/// A simulation's own worker threads. Dropping it joins them, so when a simulation (an FMU
+/// instance) is dropped no thread of it is left running.
+pub struct Pool {
+    pool: Option<rayon::ThreadPool>,
+    handles: std::sync::Arc<std::sync::Mutex<Vec<std::thread::JoinHandle<()>>>>,
+}
+
+impl Pool {
+    pub fn install<R: Send>(&self, f: impl FnOnce() -> R + Send) -> R {
+        self.pool.as_ref().expect("pool alive").install(f)
+    }
+    pub fn current_num_threads(&self) -> usize {
+        self.pool.as_ref().map_or(0, |p| p.current_num_threads())
+    }
+}
+
+impl Drop for Pool {
+    fn drop(&mut self) {
+        // dropping the rayon pool tells its threads to exit; then wait for them
+        drop(self.pool.take());
+        let handles = std::mem::take(&mut *self.handles.lock().unwrap_or_else(|e| e.into_inner()));
+        for h in handles {
+            let _ = h.join();
+        }
+    }
+}
+
+fn build_pool(threads: usize) -> Result<Pool> {
+    let handles: std::sync::Arc<std::sync::Mutex<Vec<std::thread::JoinHandle<()>>>> =
+        Default::default();
+    let hs = handles.clone();
+    let mut b = rayon::ThreadPoolBuilder::new().spawn_handler(move |t| {
+        let h = std::thread::Builder::new()
+            .name(format!("hbsfrac-{}", t.index()))
+            .spawn(|| t.run())?;
+        hs.lock().unwrap_or_else(|e| e.into_inner()).push(h);
+        Ok(())
+    });
     if threads > 0 {
         b = b.num_threads(threads);
     }
-    b.build()
-        .map_err(|e| Error::param("numerics.threads", threads, e.to_string()))
+    let pool = b
+        .build()
+        .map_err(|e| Error::param("numerics.threads", threads, e.to_string()))?;
+    Ok(Pool {
+        pool: Some(pool),
+        handles,
+    })
 }
 
 impl Simulation {
@@ -196,9 +266,19 @@ impl Simulation {
             };
             let bonded = || {
                 let key = cache::key(&params, "bonded", w, h, "");
-                cache::cached(&params, &key, opts.use_cache, || {
-                    sample::prepare_bonded(&params, w, h)
-                })
+                let export = if params.scene == SceneKind::Hf {
+                    None
+                } else {
+                    opts.export_sample.as_deref()
+                };
+                cache::cached(
+                    &params,
+                    &key,
+                    opts.use_cache,
+                    &opts.sample_dirs,
+                    export,
+                    || sample::prepare_bonded(&params, w, h),
+                )
             };
             let (s, from_cache) = if params.scene == SceneKind::Hf {
                 // the hole and the in-situ stresses are part of the prepared sample
@@ -208,11 +288,18 @@ impl Simulation {
                     hp.hole_radius, hp.sigma_x, hp.sigma_y
                 );
                 let key = cache::key(&params, "hf", w, h, &extra);
-                cache::cached(&params, &key, opts.use_cache, || {
-                    let (mut s, _) = bonded()?;
-                    sample::cut_hole_and_consolidate(&mut s, &params)?;
-                    Ok(s)
-                })?
+                cache::cached(
+                    &params,
+                    &key,
+                    opts.use_cache,
+                    &opts.sample_dirs,
+                    opts.export_sample.as_deref(),
+                    || {
+                        let (mut s, _) = bonded()?;
+                        sample::cut_hole_and_consolidate(&mut s, &params)?;
+                        Ok(s)
+                    },
+                )?
             } else {
                 bonded()?
             };
@@ -317,24 +404,46 @@ impl Simulation {
 
     /// Advance by up to `n` cycles. Returns true when the scene has finished.
     pub fn advance(&mut self, n: u64) -> Result<bool> {
+        self.advance_until(n, f64::INFINITY)
+    }
+
+    /// Advance by up to `n` cycles; the hf scene also stops at the cycle boundary nearest to
+    /// injection time `until`. Returns true when the scene has finished. The health check
+    /// (non-finite state, escaping particles, debris removal) runs every
+    /// [`HEALTH_INTERVAL`] cycles of the world's step count, so how a run is cut into calls
+    /// never changes its numbers.
+    pub fn advance_until(&mut self, n: u64, until: f64) -> Result<bool> {
         let t0 = Instant::now();
-        let Simulation {
-            pool,
-            world,
-            scene,
-            monitor,
-            ..
-        } = self;
-        let done = pool.install(|| scene.advance(world, monitor, n))?;
+        let mut left = n;
+        let mut done = self.scene.finished();
+        while left > 0 && !done {
+            let k = left.min(HEALTH_INTERVAL - self.world.steps % HEALTH_INTERVAL);
+            let before = self.world.steps;
+            let Simulation {
+                pool,
+                world,
+                scene,
+                monitor,
+                ..
+            } = self;
+            done = pool.install(|| scene.advance(world, monitor, k, until))?;
+            let ran = self.world.steps - before;
+            left -= k;
+            if ran > 0 && self.world.steps % HEALTH_INTERVAL == 0 {
+                self.debris += self
+                    .world
+                    .check_health(self.region.0, self.region.1)
+                    .map_err(|what| Error::Unstable {
+                        time: self.world.time,
+                        step: self.world.steps,
+                        what,
+                    })?;
+            }
+            if ran < k {
+                break;
+            }
+        }
         self.wall_time += t0.elapsed().as_secs_f64();
-        self.debris += self
-            .world
-            .check_health(self.region.0, self.region.1)
-            .map_err(|what| Error::Unstable {
-                time: self.world.time,
-                step: self.world.steps,
-                what,
-            })?;
         Ok(done)
     }
 

@@ -88,7 +88,14 @@ fn hf_is_reproducible_across_thread_counts() {
         p.hf.width = 3e-3;
         p.hf.height = 3e-3;
         p.numerics.threads = threads;
-        let mut sim = Simulation::with_options(p, &RunOptions { use_cache }).unwrap();
+        let mut sim = Simulation::with_options(
+            p,
+            &RunOptions {
+                use_cache,
+                ..Default::default()
+            },
+        )
+        .unwrap();
         sim.advance(3000).unwrap();
         let pr = match &sim.scene {
             SceneState::Hf(h) => h.fluid.dom.pressure.clone(),

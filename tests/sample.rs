@@ -60,7 +60,14 @@ fn same_state_hash_on_one_and_two_threads() {
         p.brazilian.diameter = 2.5e-3;
         p.seed = 9;
         p.numerics.threads = threads;
-        let mut sim = Simulation::with_options(p, &RunOptions { use_cache: false }).unwrap();
+        let mut sim = Simulation::with_options(
+            p,
+            &RunOptions {
+                use_cache: false,
+                ..Default::default()
+            },
+        )
+        .unwrap();
         assert_eq!(sim.threads(), threads);
         let h0 = sim.state_hash();
         sim.advance(3000).unwrap();
@@ -115,7 +122,14 @@ fn biaxial_peak_rises_with_saturation() {
         p.biaxial.width = 2e-3;
         p.biaxial.height = 4e-3;
         p.biaxial.max_strain = 0.06;
-        let mut sim = Simulation::with_options(p, &RunOptions { use_cache: false }).unwrap();
+        let mut sim = Simulation::with_options(
+            p,
+            &RunOptions {
+                use_cache: false,
+                ..Default::default()
+            },
+        )
+        .unwrap();
         let s = sim.run(|_| {}).unwrap();
         let q = s.peak_deviatoric_stress_pa.unwrap();
         // the lateral stress is held by the servo

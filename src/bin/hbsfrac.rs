@@ -1,4 +1,4 @@
-//! The hbsfrac command line: `run`, `calibrate`, `bench`. With no arguments it runs the main
+//! The hbsfrac command line: `run`, `study`, `calibrate`, `bench`, `fmu`. With no arguments it runs the main
 //! job (the default scene on its embedded defaults) and writes `out/`.
 
 use clap::{Args, Parser, Subcommand};
@@ -29,6 +29,42 @@ enum Cmd {
     Study(StudyArgs),
     /// Benchmarks (numbers for docs/, not tests).
     Bench(BenchArgs),
+    /// Package the FMI 2.0 Co-Simulation unit (.fmu).
+    Fmu(FmuArgs),
+}
+
+#[derive(Args)]
+struct FmuArgs {
+    /// Where to write the FMU.
+    #[arg(long, default_value = "target/fmu/hbsfrac.fmu")]
+    out: PathBuf,
+    /// The cdylib to ship (default: libhbsfrac.so next to this executable).
+    #[arg(long)]
+    lib: Option<PathBuf>,
+    /// Do not ship the default scene's prepared sample in resources/ (instances then
+    /// prepare or read it from the user cache at initialisation).
+    #[arg(long)]
+    no_sample: bool,
+}
+
+fn cmd_fmu(a: FmuArgs) -> Result<(), Error> {
+    let lib = match a.lib {
+        Some(l) => l,
+        None => hbsfrac::fmi::package::find_library()?,
+    };
+    let t0 = std::time::Instant::now();
+    if !a.no_sample {
+        eprintln!("preparing the default scene's sample (once; cached afterwards)...");
+    }
+    let p = hbsfrac::fmi::package::build(&a.out, &lib, !a.no_sample)?;
+    println!(
+        "wrote {} ({:.1} MB, sample {}) in {:.1} s",
+        p.path.display(),
+        p.bytes as f64 / 1e6,
+        p.shipped_sample.as_deref().unwrap_or("not shipped"),
+        t0.elapsed().as_secs_f64()
+    );
+    Ok(())
 }
 
 #[derive(Args)]
@@ -71,6 +107,11 @@ struct ParamArgs {
     /// hf: injection rate (m^3/s per metre of thickness).
     #[arg(long)]
     rate: Option<f64>,
+    /// hf: injection-rate schedule, linearly interpolated and constant beyond its ends:
+    /// "t1:q1,t2:q2,..." (injection time s : rate m^3/s), or a CSV file of time,rate rows
+    /// (a header line is allowed). Replaces --rate.
+    #[arg(long, value_name = "POINTS|FILE")]
+    rate_schedule: Option<String>,
     /// hf: radius of the injection hole (m).
     #[arg(long)]
     hole_radius: Option<f64>,
@@ -199,6 +240,50 @@ fn set_path(v: &mut serde_json::Value, path: &str, value: serde_json::Value) -> 
     Ok(())
 }
 
+/// "t:q,t:q" points, or a CSV file of time,rate rows.
+fn parse_schedule(spec: &str) -> Result<Vec<(f64, f64)>, Error> {
+    let path = std::path::Path::new(spec);
+    let (text, sep, what) = if path.is_file() {
+        let t = std::fs::read_to_string(path).map_err(|e| Error::io(spec, e))?;
+        (t, ',', "CSV rows time,rate")
+    } else {
+        (
+            spec.replace(',', "\n"),
+            ':',
+            "points t:q separated by commas",
+        )
+    };
+    let mut pts = Vec::new();
+    for (k, line) in text.lines().map(str::trim).enumerate() {
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let parsed = line.split_once(sep).and_then(|(t, q)| {
+            Some((t.trim().parse::<f64>().ok()?, q.trim().parse::<f64>().ok()?))
+        });
+        match parsed {
+            Some(pq) => pts.push(pq),
+            // a CSV header
+            None if k == 0 && sep == ',' => continue,
+            None => {
+                return Err(Error::param(
+                    "--rate-schedule",
+                    line,
+                    format!("must be {what}, e.g. 0:0,1e-3:1e-4"),
+                ))
+            }
+        }
+    }
+    if pts.is_empty() {
+        return Err(Error::param(
+            "--rate-schedule",
+            spec,
+            format!("needs at least one point ({what})"),
+        ));
+    }
+    Ok(pts)
+}
+
 fn resolve(a: &ParamArgs) -> Result<Params, Error> {
     let mut p = match &a.params {
         Some(f) => {
@@ -225,6 +310,9 @@ fn resolve(a: &ParamArgs) -> Result<Params, Error> {
     }
     if let Some(v) = a.rate {
         p.hf.injection_rate = v;
+    }
+    if let Some(v) = &a.rate_schedule {
+        p.hf.rate_schedule = parse_schedule(v)?;
     }
     if let Some(v) = a.hole_radius {
         p.hf.hole_radius = v;
@@ -295,6 +383,7 @@ fn resolve(a: &ParamArgs) -> Result<Params, Error> {
 fn opts(a: &ParamArgs) -> RunOptions {
     RunOptions {
         use_cache: !a.no_cache,
+        ..Default::default()
     }
 }
 
@@ -762,6 +851,7 @@ fn main() -> ExitCode {
         Some(Cmd::Calibrate(a)) => cmd_calibrate(a),
         Some(Cmd::Study(a)) => cmd_study(a),
         Some(Cmd::Bench(a)) => cmd_bench(a),
+        Some(Cmd::Fmu(a)) => cmd_fmu(a),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,

@@ -206,6 +206,14 @@ impl Fluid {
         Ok(f)
     }
 
+    /// Change the injection rate into the hole (m^3/s per metre) from the next step on.
+    pub fn set_rate(&mut self, q: f64) {
+        self.rate = q;
+        if let Some(h) = self.topo.hole {
+            self.dom.source[h as usize] = q;
+        }
+    }
+
     /// The bulk modulus the network uses: Kf * kf_scale.
     pub fn kf(&self) -> f64 {
         self.params.bulk_modulus * self.params.kf_scale

@@ -76,52 +76,69 @@ pub fn key(params: &Params, stage: &str, width: f64, height: f64, extra: &str) -
     serde_json::to_string(&k).expect("key serialises")
 }
 
-/// Load the sample for `key` from the cache, or make it with `make` and store it.
-/// Returns the sample and whether it came from the cache. A freshly made sample is returned
-/// as it would be read back (serialised and restored, whether or not the cache is on), so a
-/// run continues from the same state either way: what serialisation drops (neighbour-list
-/// bookkeeping, contact outputs) is rebuilt at the same point in both cases.
+/// The file name of the sample stored under `key`.
+pub fn file_name(key: &str) -> String {
+    format!("sample-{:016x}.json", fnv1a(key.as_bytes()))
+}
+
+fn read_stored(path: &std::path::Path, key: &str) -> Option<(Stored, Vec<u8>)> {
+    let bytes = std::fs::read(path).ok()?;
+    let stored = serde_json::from_slice::<Stored>(&bytes).ok()?;
+    (stored.key == key).then_some((stored, bytes))
+}
+
+/// Load the sample for `key` from the cache (or from one of the read-only `shipped`
+/// directories, such as an FMU's resources), or make it with `make` and store it in the
+/// cache. Returns the sample and whether it was read rather than made. A freshly made sample
+/// is returned as it would be read back (serialised and restored, whether or not the cache
+/// is on), so a run continues from the same state either way: what serialisation drops
+/// (the neighbour list) is rebuilt at the same point in both cases. With `export`, the
+/// stored file is also written into that directory.
 pub fn cached(
     params: &Params,
     key: &str,
     use_cache: bool,
+    shipped: &[PathBuf],
+    export: Option<&std::path::Path>,
     make: impl FnOnce() -> Result<Sample>,
 ) -> Result<(Sample, bool)> {
     let dir = if use_cache { cache_dir() } else { None };
-    let path = dir
-        .as_ref()
-        .map(|d| d.join(format!("sample-{:016x}.json", fnv1a(key.as_bytes()))));
-    if let Some(p) = &path {
-        if let Ok(bytes) = std::fs::read(p) {
-            if let Ok(stored) = serde_json::from_slice::<Stored>(&bytes) {
-                if stored.key == key {
-                    let mut s = stored.sample;
-                    s.world.restore(Laws::new(&params.material));
-                    return Ok((s, true));
-                }
+    let name = file_name(key);
+    let path = dir.as_ref().map(|d| d.join(&name));
+    let found = path
+        .iter()
+        .cloned()
+        .chain(shipped.iter().map(|d| d.join(&name)))
+        .find_map(|p| read_stored(&p, key));
+    let (stored, bytes, from_file) = match found {
+        Some((stored, bytes)) => (stored, bytes, true),
+        None => {
+            let sample = make()?;
+            let stored = Stored {
+                key: key.to_string(),
+                sample,
+            };
+            let bytes = serde_json::to_vec(&stored).map_err(|e| Error::Data {
+                path: key.to_string(),
+                what: e.to_string(),
+            })?;
+            if let (Some(d), Some(p)) = (&dir, &path) {
+                // a cache that cannot be written is not an error: the run goes on without it
+                let _ = store(d, p, &bytes);
             }
+            let back: Stored = serde_json::from_slice(&bytes).map_err(|e| Error::Data {
+                path: key.to_string(),
+                what: e.to_string(),
+            })?;
+            (back, bytes, false)
         }
-    }
-    let sample = make()?;
-    let stored = Stored {
-        key: key.to_string(),
-        sample,
     };
-    let bytes = serde_json::to_vec(&stored).map_err(|e| Error::Data {
-        path: key.to_string(),
-        what: e.to_string(),
-    })?;
-    if let (Some(d), Some(p)) = (dir, path) {
-        // a cache that cannot be written is not an error: the run goes on without it
-        let _ = store(&d, &p, &bytes);
+    if let Some(e) = export {
+        store(&e.to_path_buf(), &e.join(&name), &bytes)?;
     }
-    let back: Stored = serde_json::from_slice(&bytes).map_err(|e| Error::Data {
-        path: key.to_string(),
-        what: e.to_string(),
-    })?;
-    let mut s = back.sample;
+    let mut s = stored.sample;
     s.world.restore(Laws::new(&params.material));
-    Ok((s, false))
+    Ok((s, from_file))
 }
 
 fn store(dir: &PathBuf, path: &PathBuf, bytes: &[u8]) -> Result<()> {

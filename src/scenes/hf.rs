@@ -45,6 +45,56 @@ pub enum EndReason {
     TMax,
 }
 
+/// Where the injection rate of each cycle comes from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum RateInput {
+    /// `cfg.injection_rate` throughout.
+    Constant,
+    /// (injection time, rate) points, linearly interpolated, constant beyond the ends.
+    Schedule(Vec<(f64, f64)>),
+    /// `rate + slope*(t - t_ref)` (an FMI input with its derivative), never below zero.
+    Linear { t_ref: f64, rate: f64, slope: f64 },
+}
+
+impl RateInput {
+    /// The rate at injection time `t`.
+    pub fn at(&self, t: f64, constant: f64) -> f64 {
+        match self {
+            RateInput::Constant => constant,
+            RateInput::Schedule(pts) => interpolate(pts, t),
+            RateInput::Linear { t_ref, rate, slope } => (rate + slope * (t - t_ref)).max(0.0),
+        }
+    }
+}
+
+/// Piecewise-linear interpolation through `pts` (x increasing), constant beyond the ends.
+pub fn interpolate(pts: &[(f64, f64)], t: f64) -> f64 {
+    match pts {
+        [] => 0.0,
+        [only] => only.1,
+        _ => {
+            if t <= pts[0].0 {
+                return pts[0].1;
+            }
+            let k = pts.partition_point(|p| p.0 <= t);
+            if k >= pts.len() {
+                return pts[pts.len() - 1].1;
+            }
+            let (a, b) = (pts[k - 1], pts[k]);
+            a.1 + (b.1 - a.1) * (t - a.0) / (b.0 - a.0)
+        }
+    }
+}
+
+/// Servo targets that follow an FMI input with its derivative: sigma + slope*(t - t_ref)
+/// for (sigma_x, sigma_y).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StressInput {
+    pub t_ref: f64,
+    pub sigma: [f64; 2],
+    pub slope: [f64; 2],
+}
+
 #[derive(Clone, Serialize, Deserialize)]
 pub struct Hf {
     pub cfg: HfParams,
@@ -70,6 +120,10 @@ pub struct Hf {
     half_width: f64,
     /// The particles bounding the hole domain at the start of injection, with their positions.
     pub ring: Vec<(u32, Vec2)>,
+    /// The injection rate of each cycle.
+    pub rate_input: RateInput,
+    /// Boundary stresses set from outside (the FMU's inputs); None keeps the in-situ ones.
+    pub stress_input: Option<StressInput>,
 }
 
 impl Hf {
@@ -86,7 +140,13 @@ impl Hf {
         }
         w.set_density_scaling(cfg.density_scaling);
         w.refresh_contact_forces();
-        let fluid = Fluid::new(w, &params.fluid, sh, Some(centre), cfg.injection_rate)?;
+        let rate_input = if cfg.rate_schedule.is_empty() {
+            RateInput::Constant
+        } else {
+            RateInput::Schedule(cfg.rate_schedule.clone())
+        };
+        let q0 = rate_input.at(0.0, cfg.injection_rate);
+        let fluid = Fluid::new(w, &params.fluid, sh, Some(centre), q0)?;
         fluid.load(w);
         let mut ring: Vec<(u32, Vec2)> = Vec::new();
         if let Some(hd) = fluid.topo.hole {
@@ -121,6 +181,8 @@ impl Hf {
             end_reason: None,
             half_width,
             ring,
+            rate_input,
+            stress_input: None,
             cfg,
         })
     }
@@ -185,10 +247,30 @@ impl Hf {
         }
     }
 
-    pub fn advance(&mut self, w: &mut World, mon: &mut CrackMonitor, n: u64) -> Result<bool> {
+    /// Advance by up to `n` cycles, and not past the cycle boundary nearest to injection
+    /// time `until` (a cycle is taken while its midpoint is at or before `until`; cycles
+    /// are never shortened, so where a caller stops does not change the step grid).
+    pub fn advance(
+        &mut self,
+        w: &mut World,
+        mon: &mut CrackMonitor,
+        n: u64,
+        until: f64,
+    ) -> Result<bool> {
         for _ in 0..n {
-            if self.finished {
+            if self.finished || self.time(w) + 0.5 * w.dt > until {
                 break;
+            }
+            let q = self.rate_input.at(self.time(w), self.cfg.injection_rate);
+            if q != self.fluid.rate {
+                self.fluid.set_rate(q);
+            }
+            if let Some(si) = &self.stress_input {
+                let t = self.time(w);
+                for (k, wall) in w.walls.iter_mut().enumerate() {
+                    let a = k / 2;
+                    wall.servo = Some((si.sigma[a] + si.slope[a] * (t - si.t_ref)).max(0.0));
+                }
             }
             w.prepare();
             let dt = w.dt;
@@ -302,5 +384,22 @@ mod tests {
         let a = Hf::orientation_deg(&diag, c).unwrap();
         assert!((a - 45.0).abs() < 1e-9, "{a}");
         assert!(Hf::orientation_deg(&[], c).is_none());
+    }
+
+    #[test]
+    fn rate_inputs_interpolate() {
+        let pts = [(0.0, 0.0), (1e-3, 2e-6), (2e-3, 2e-6)];
+        assert_eq!(interpolate(&pts, -1.0), 0.0);
+        assert!((interpolate(&pts, 0.5e-3) - 1e-6).abs() < 1e-18);
+        assert_eq!(interpolate(&pts, 1.5e-3), 2e-6);
+        assert_eq!(interpolate(&pts, 5.0), 2e-6);
+        let lin = RateInput::Linear {
+            t_ref: 1e-3,
+            rate: 1e-6,
+            slope: 1e-3,
+        };
+        assert!((lin.at(2e-3, 0.0) - 2e-6).abs() < 1e-18);
+        assert_eq!(lin.at(-1.0, 0.0), 0.0);
+        assert_eq!(RateInput::Constant.at(3.0, 4e-7), 4e-7);
     }
 }

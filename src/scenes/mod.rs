@@ -21,18 +21,20 @@ pub enum SceneState {
 }
 
 impl SceneState {
-    /// Advance by up to `n` cycles; cracks go to `mon`. Returns true when the scene's end
+    /// Advance by up to `n` cycles (the hf scene also stops at the cycle boundary nearest
+    /// to injection time `until`); cracks go to `mon`. Returns true when the scene's end
     /// rule is met.
     pub fn advance(
         &mut self,
         w: &mut World,
         mon: &mut CrackMonitor,
         n: u64,
+        until: f64,
     ) -> crate::error::Result<bool> {
         match self {
             SceneState::Brazilian(s) => Ok(s.advance(w, mon, n)),
             SceneState::Biaxial(s) => Ok(s.advance(w, mon, n)),
-            SceneState::Hf(s) => s.advance(w, mon, n),
+            SceneState::Hf(s) => s.advance(w, mon, n, until),
         }
     }
     /// Fraction of the scene done, by its end rule (for progress bars).

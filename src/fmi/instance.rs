@@ -1,0 +1,988 @@
+//! One FMU instance: the FMI 2.0 Co-Simulation state machine over a [`Simulation`].
+//!
+//! Every call first checks that it is legal in the current [`Phase`] (the table of the
+//! standard, as the Modelica Reference FMUs keep it) and logs "illegal call sequence" with
+//! the phase otherwise. A rejected call changes nothing: setters validate every value before
+//! applying any, so a NaN or an out-of-range value in a vector leaves the instance as it was.
+//!
+//! Time is injection time offset by the experiment's start time. `doStep` advances whole
+//! mechanical cycles while a cycle's midpoint is at or before the communication point, so
+//! the internal step grid never depends on the master's communication points.
+
+use super::model::{self, Causality, Kind, Var, VarInfo, VARS};
+use crate::params::{FarBoundary, Params, Preset, SceneKind};
+use crate::scenes::hf::RateInput;
+use crate::scenes::{Hf, SceneState};
+use crate::simulation::{RunOptions, Simulation, Snapshot, SNAPSHOT_FORMAT};
+use bincode::Options as _;
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+
+/// FMI 2.0 states of a Co-Simulation slave (the ones this synchronous slave can be in).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Phase {
+    Instantiated,
+    InitializationMode,
+    StepComplete,
+    /// After a doStep that returned fmi2Discard.
+    StepFailed,
+    Terminated,
+    /// After an internal failure; only getters, reset and free are legal.
+    Error,
+}
+
+/// fmi2Status.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Status {
+    Ok = 0,
+    Warning = 1,
+    Discard = 2,
+    Error = 3,
+    Fatal = 4,
+}
+
+/// The logger: (status, category, message).
+pub type LogFn = Box<dyn Fn(Status, &str, &str) + Send>;
+
+use Phase::*;
+const ANY: &[Phase] = &[
+    Instantiated,
+    InitializationMode,
+    StepComplete,
+    StepFailed,
+    Terminated,
+    Error,
+];
+const GETTERS: &[Phase] = &[
+    InitializationMode,
+    StepComplete,
+    StepFailed,
+    Terminated,
+    Error,
+];
+const SETTERS: &[Phase] = &[Instantiated, InitializationMode, StepComplete];
+const STATUS_QUERIES: &[Phase] = &[StepComplete, StepFailed, Terminated];
+
+/// Relative tolerance on communication points (masters compute them as start + n*h).
+const TIME_TOLERANCE: f64 = 1e-9;
+
+/// The part of an instance that an FMU state saves besides the simulation.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct Core {
+    phase: Phase,
+    /// Value of every parameter and input, by position in [`VARS`] (integers and booleans
+    /// exactly as f64).
+    values: Vec<f64>,
+    /// First time derivative of each real input, by position in [`VARS`].
+    derivs: Vec<f64>,
+    start_time: f64,
+    stop_time: Option<f64>,
+    /// Current communication point.
+    time: f64,
+    last_successful: f64,
+    terminated: bool,
+    /// The last doStep returned fmi2Discard: the state must be restored before stepping.
+    discarded: bool,
+}
+
+/// An FMU state (fmi2FMUstate): the core and the whole simulation.
+#[derive(Clone, Serialize, Deserialize)]
+pub struct FmuState {
+    core: Core,
+    sim: Option<Snapshot>,
+}
+
+/// Header of a serialised FMU state.
+#[derive(Serialize, Deserialize)]
+struct Header {
+    magic: String,
+    format: u32,
+    guid: String,
+    version: String,
+    /// FNV-1a of the fixed parameters, and the parameters themselves (for the message).
+    params_hash: u64,
+    params: Vec<(String, f64)>,
+}
+
+const MAGIC: &str = "hbsfrac FMU state";
+/// Format of serialised FMU states: the snapshot format and this adapter's own.
+const STATE_FORMAT: u32 = SNAPSHOT_FORMAT * 100 + 1;
+
+pub struct Instance {
+    pub name: String,
+    log: LogFn,
+    logging_on: bool,
+    categories: Vec<bool>,
+    resources: Option<PathBuf>,
+    core: Core,
+    sim: Option<Simulation>,
+    /// FMU states handed out to the master (freed by fmi2FreeFMUstate or with the instance).
+    states: Vec<Box<FmuState>>,
+}
+
+fn start_values() -> Vec<f64> {
+    VARS.iter()
+        .map(|v| match (v.kind, v.start) {
+            (_, None) => 0.0,
+            (Kind::Boolean, Some(s)) => (s == "true" || s == "1") as i32 as f64,
+            (_, Some(s)) => s.parse::<f64>().expect("start values parse"),
+        })
+        .collect()
+}
+
+fn var(v: Var) -> usize {
+    model::index(v)
+}
+
+impl Instance {
+    pub fn new(name: &str, resources: Option<PathBuf>, log: LogFn, logging_on: bool) -> Self {
+        Instance {
+            name: name.to_string(),
+            log,
+            logging_on,
+            categories: vec![true; model::LOG_CATEGORIES.len()],
+            resources,
+            core: Core {
+                phase: Instantiated,
+                values: start_values(),
+                derivs: vec![0.0; VARS.len()],
+                start_time: 0.0,
+                stop_time: None,
+                time: 0.0,
+                last_successful: 0.0,
+                terminated: false,
+                discarded: false,
+            },
+            sim: None,
+            states: Vec::new(),
+        }
+    }
+
+    pub fn phase(&self) -> Phase {
+        self.core.phase
+    }
+
+    // ---------------------------------------------------------------- logging
+
+    fn enabled(&self, category: &str) -> bool {
+        model::LOG_CATEGORIES
+            .iter()
+            .position(|c| *c == category)
+            .is_some_and(|k| self.categories[k])
+    }
+
+    /// Errors and discards are always logged; the other categories when logging is on and
+    /// the category is enabled.
+    pub fn log(&self, status: Status, category: &str, msg: &str) {
+        let always = matches!(status, Status::Error | Status::Discard | Status::Fatal);
+        if always || (self.logging_on && self.enabled(category)) {
+            (self.log)(status, category, msg);
+        }
+    }
+
+    pub fn error(&self, func: &str, msg: impl AsRef<str>) -> Status {
+        self.log(
+            Status::Error,
+            "logStatusError",
+            &format!("{func}: {}", msg.as_ref()),
+        );
+        Status::Error
+    }
+
+    fn trace(&self, msg: impl FnOnce() -> String) {
+        if self.logging_on && self.enabled("logCalls") {
+            (self.log)(Status::Ok, "logCalls", &msg());
+        }
+    }
+
+    fn progress(&self, msg: &str) {
+        self.log(Status::Ok, "logProgress", msg);
+    }
+
+    /// Check that `func` is legal now; on an illegal call log it and return the error.
+    pub fn allowed(&self, func: &str, phases: &[Phase]) -> Result<(), Status> {
+        if phases.contains(&self.core.phase) {
+            Ok(())
+        } else {
+            Err(self.error(
+                func,
+                format!(
+                    "illegal call sequence: the instance is in state {:?}; {func} is allowed in {:?}",
+                    self.core.phase, phases
+                ),
+            ))
+        }
+    }
+
+    /// Mark the instance failed after an internal error (a caught panic).
+    pub fn fail(&mut self, func: &str, what: &str) -> Status {
+        self.core.phase = Error;
+        self.error(
+            func,
+            format!("internal error: {what}; the instance is unusable until fmi2Reset"),
+        )
+    }
+
+    pub fn set_debug_logging(&mut self, on: bool, categories: &[String]) -> Status {
+        if categories.is_empty() {
+            self.categories.iter_mut().for_each(|c| *c = on);
+        } else {
+            for c in categories {
+                match model::LOG_CATEGORIES.iter().position(|k| k == c) {
+                    Some(k) => self.categories[k] = on,
+                    None => {
+                        return self.error(
+                            "fmi2SetDebugLogging",
+                            format!(
+                                "unknown log category {c:?}; known: {:?}",
+                                model::LOG_CATEGORIES
+                            ),
+                        )
+                    }
+                }
+            }
+        }
+        self.logging_on = on;
+        Status::Ok
+    }
+
+    // ---------------------------------------------------------------- life cycle
+
+    pub fn setup_experiment(
+        &mut self,
+        tolerance: Option<f64>,
+        start: f64,
+        stop: Option<f64>,
+    ) -> Status {
+        const F: &str = "fmi2SetupExperiment";
+        if let Err(s) = self.allowed(F, &[Instantiated]) {
+            return s;
+        }
+        self.trace(|| format!("{F}(tolerance {tolerance:?}, start {start}, stop {stop:?})"));
+        if !start.is_finite() {
+            return self.error(F, format!("startTime = {start} must be finite"));
+        }
+        if let Some(t) = stop {
+            if !(t.is_finite() && t >= start) {
+                return self.error(
+                    F,
+                    format!("stopTime = {t} must be finite and >= startTime = {start}"),
+                );
+            }
+        }
+        self.core.start_time = start;
+        self.core.stop_time = stop;
+        self.core.time = start;
+        self.core.last_successful = start;
+        Status::Ok
+    }
+
+    pub fn enter_initialization_mode(&mut self) -> Status {
+        if let Err(s) = self.allowed("fmi2EnterInitializationMode", &[Instantiated]) {
+            return s;
+        }
+        self.trace(|| "fmi2EnterInitializationMode".into());
+        self.core.phase = InitializationMode;
+        Status::Ok
+    }
+
+    /// The simulation parameters from the variable values.
+    pub fn params(&self) -> Params {
+        let mut p = Params::default();
+        p.scene = SceneKind::Hf;
+        let pv = &VARS[var(Var::Preset)];
+        let code = self.core.values[var(Var::Preset)] as i64;
+        let preset = pv
+            .items
+            .iter()
+            .find(|i| i.1 == code)
+            .and_then(|i| i.0.parse::<Preset>().ok())
+            .unwrap_or_default();
+        p.apply_preset(preset);
+        for (k, v) in VARS.iter().enumerate() {
+            apply(&mut p, v.var, self.core.values[k]);
+        }
+        p
+    }
+
+    pub fn exit_initialization_mode(&mut self) -> Status {
+        const F: &str = "fmi2ExitInitializationMode";
+        if let Err(s) = self.allowed(F, &[InitializationMode]) {
+            return s;
+        }
+        let params = self.params();
+        if let Err(e) = params.validate() {
+            return self.error(F, format!("{e} (set the corresponding FMU parameter)"));
+        }
+        let opts = RunOptions {
+            use_cache: true,
+            sample_dirs: self.resources.iter().cloned().collect(),
+            export_sample: None,
+        };
+        self.progress(
+            "preparing the sample (read from the cache or the FMU's resources when it is there)",
+        );
+        let t0 = std::time::Instant::now();
+        match Simulation::with_options(params, &opts) {
+            Ok(sim) => {
+                self.progress(&format!(
+                    "initialised in {:.2} s: {} particles, sample {}, time step {:.3e} s",
+                    t0.elapsed().as_secs_f64(),
+                    sim.world.p.len(),
+                    if sim.sample.from_cache {
+                        "read"
+                    } else {
+                        "prepared"
+                    },
+                    sim.world.dt
+                ));
+                self.sim = Some(sim);
+                self.core.phase = StepComplete;
+                self.core.time = self.core.start_time;
+                self.core.last_successful = self.core.start_time;
+                Status::Ok
+            }
+            Err(e) => self.error(F, format!("the simulation could not be set up: {e}")),
+        }
+    }
+
+    pub fn terminate(&mut self) -> Status {
+        if let Err(s) = self.allowed("fmi2Terminate", &[StepComplete, StepFailed]) {
+            return s;
+        }
+        self.trace(|| "fmi2Terminate".into());
+        self.core.phase = Terminated;
+        Status::Ok
+    }
+
+    pub fn reset(&mut self) -> Status {
+        if let Err(s) = self.allowed("fmi2Reset", ANY) {
+            return s;
+        }
+        self.trace(|| "fmi2Reset".into());
+        self.sim = None;
+        self.core = Instance::new("", None, Box::new(|_, _, _| {}), false).core;
+        Status::Ok
+    }
+
+    // ---------------------------------------------------------------- values
+
+    fn lookup(&self, func: &str, kind: Kind, vr: u32) -> Result<(usize, &'static VarInfo), Status> {
+        model::lookup(kind, vr).ok_or_else(|| {
+            self.error(
+                func,
+                format!("unknown value reference {vr} for a {kind:?} variable"),
+            )
+        })
+    }
+
+    /// Check one value for variable `v` now; the message names the variable and its range.
+    fn check_value(&self, func: &str, v: &VarInfo, x: f64) -> Result<(), Status> {
+        match v.causality {
+            Causality::Output => {
+                return Err(self.error(func, format!("{} is an output and cannot be set", v.name)))
+            }
+            Causality::Parameter
+                if !matches!(self.core.phase, Instantiated | InitializationMode) =>
+            {
+                return Err(self.error(
+                    func,
+                    format!(
+                        "{} is a fixed parameter: it can only be set before fmi2ExitInitializationMode (the instance is in {:?})",
+                        v.name, self.core.phase
+                    ),
+                ))
+            }
+            _ => {}
+        }
+        let unit = v.unit.map(|u| format!(" {u}")).unwrap_or_default();
+        if !x.is_finite() {
+            return Err(self.error(func, format!("{} = {x} must be a finite number", v.name)));
+        }
+        let (lo, hi) = (
+            v.min.unwrap_or(f64::NEG_INFINITY),
+            v.max.unwrap_or(f64::INFINITY),
+        );
+        if x < lo || x > hi {
+            return Err(self.error(
+                func,
+                format!(
+                    "{} = {x:e}{unit} is outside its range [{lo:e}, {hi:e}]",
+                    v.name
+                ),
+            ));
+        }
+        if v.kind == Kind::Enumeration && !v.items.iter().any(|i| i.1 as f64 == x) {
+            return Err(self.error(
+                func,
+                format!("{} = {x} is not one of {:?}", v.name, v.items),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Set values of type `kind` (all checked before any is applied).
+    pub fn set(&mut self, func: &str, kind: Kind, vrs: &[u32], xs: &[f64]) -> Status {
+        if let Err(s) = self.allowed(func, SETTERS) {
+            return s;
+        }
+        self.trace(|| format!("{func}(vr {vrs:?}, values {xs:?})"));
+        let mut idx = Vec::with_capacity(vrs.len());
+        for (&vr, &x) in vrs.iter().zip(xs) {
+            let (k, v) = match self.lookup(func, kind, vr) {
+                Ok(kv) => kv,
+                Err(s) => return s,
+            };
+            if let Err(s) = self.check_value(func, v, x) {
+                return s;
+            }
+            idx.push(k);
+        }
+        for (k, &x) in idx.into_iter().zip(xs) {
+            self.core.values[k] = x;
+            // a new value without a derivative holds until the next communication point
+            self.core.derivs[k] = 0.0;
+        }
+        Status::Ok
+    }
+
+    pub fn get(&self, func: &str, kind: Kind, vrs: &[u32], out: &mut [f64]) -> Status {
+        if let Err(s) = self.allowed(func, GETTERS) {
+            return s;
+        }
+        for (&vr, o) in vrs.iter().zip(out.iter_mut()) {
+            let (k, v) = match self.lookup(func, kind, vr) {
+                Ok(kv) => kv,
+                Err(s) => return s,
+            };
+            *o = match v.causality {
+                Causality::Output => self.output(v.var),
+                _ => self.core.values[k],
+            };
+        }
+        Status::Ok
+    }
+
+    fn hf(&self) -> Option<(&Simulation, &Hf)> {
+        let sim = self.sim.as_ref()?;
+        match &sim.scene {
+            SceneState::Hf(h) => Some((sim, h)),
+            _ => None,
+        }
+    }
+
+    /// The value of an output now (before initialisation: the initial state).
+    fn output(&self, v: Var) -> f64 {
+        let p0 = self.core.values[var(Var::PorePressure)];
+        let Some((sim, h)) = self.hf() else {
+            return match v {
+                Var::InjectionPressure => p0,
+                Var::WallStressX => self.core.values[var(Var::SigmaX)],
+                Var::WallStressY => self.core.values[var(Var::SigmaY)],
+                _ => 0.0,
+            };
+        };
+        let w = &sim.world;
+        let c = &sim.monitor.counts;
+        match v {
+            Var::InjectionPressure => h.fluid.hole_pressure(),
+            Var::BreakdownPressure => h.breakdown_pressure.unwrap_or(0.0),
+            Var::InjectedVolume => h.fluid.injected,
+            Var::FractureExtent => h.extent,
+            Var::WallStressX => 0.5 * (w.wall_stress(0) + w.wall_stress(1)),
+            Var::WallStressY => 0.5 * (w.wall_stress(2) + w.wall_stress(3)),
+            Var::DrainedVolume => h.fluid.drained,
+            Var::BreakdownTime => h.breakdown_time.unwrap_or(0.0),
+            Var::FractureOrientation => {
+                Hf::orientation_deg(&sim.monitor.records, h.centre).unwrap_or(0.0)
+            }
+            Var::HoleWallDisplacement => h.hole_wall_displacement(w).0,
+            Var::CrackCount => c.total as f64,
+            Var::TensileCracks => c.tensile as f64,
+            Var::ShearCracks => c.shear as f64,
+            Var::CracksSs => c.ss as f64,
+            Var::CracksSh => c.sh as f64,
+            Var::CracksHh => c.hh as f64,
+            Var::AeEvents => {
+                let win = (h.time(w) / h.cfg.ae_window) as usize;
+                h.ae.get(win).copied().unwrap_or(0) as f64
+            }
+            Var::Breakdown => h.breakdown as i32 as f64,
+            // inputs and parameters are not outputs
+            Var::InjectionRate
+            | Var::SigmaX
+            | Var::SigmaY
+            | Var::HydrateSaturation
+            | Var::Width
+            | Var::Height
+            | Var::HoleRadius
+            | Var::K0
+            | Var::TokyoExponent
+            | Var::FluidViscosity
+            | Var::FluidBulkModulus
+            | Var::PorePressure
+            | Var::DtSafety
+            | Var::AeWindow
+            | Var::BreakdownDrop
+            | Var::HoleCrackDistance
+            | Var::AfterBreakdown
+            | Var::ExtentFraction
+            | Var::TMax
+            | Var::Seed
+            | Var::Threads
+            | Var::Preset
+            | Var::DrainedBoundary => self.core.values[var(v)],
+        }
+    }
+
+    pub fn set_input_derivatives(&mut self, vrs: &[u32], orders: &[i32], xs: &[f64]) -> Status {
+        const F: &str = "fmi2SetRealInputDerivatives";
+        if let Err(s) = self.allowed(F, SETTERS) {
+            return s;
+        }
+        self.trace(|| format!("{F}(vr {vrs:?}, order {orders:?}, values {xs:?})"));
+        let mut apply_to = Vec::new();
+        let mut ignored = false;
+        for ((&vr, &order), &x) in vrs.iter().zip(orders).zip(xs) {
+            let (k, v) = match self.lookup(F, Kind::Real, vr) {
+                Ok(kv) => kv,
+                Err(s) => return s,
+            };
+            if v.causality != Causality::Input {
+                return self.error(F, format!("{} is not an input", v.name));
+            }
+            if order < 1 {
+                return self.error(
+                    F,
+                    format!("derivative order {order} of {} must be >= 1", v.name),
+                );
+            }
+            if !x.is_finite() {
+                return self.error(F, format!("derivative of {} = {x} must be finite", v.name));
+            }
+            if order == 1 {
+                apply_to.push((k, x));
+            } else {
+                ignored = true;
+            }
+        }
+        for (k, x) in apply_to {
+            self.core.derivs[k] = x;
+        }
+        if ignored {
+            self.log(
+                Status::Warning,
+                "logStatusWarning",
+                "fmi2SetRealInputDerivatives: derivatives of order > 1 are ignored (inputs are interpolated linearly)",
+            );
+            return Status::Warning;
+        }
+        Status::Ok
+    }
+
+    // ---------------------------------------------------------------- stepping
+
+    pub fn do_step(&mut self, tc: f64, h: f64) -> Status {
+        const F: &str = "fmi2DoStep";
+        if self.core.discarded {
+            return self.error(
+                F,
+                format!(
+                    "the last step returned fmi2Discard; restore an FMU state (fmi2SetFMUstate) or terminate. Last successful time: {}",
+                    self.core.last_successful
+                ),
+            );
+        }
+        if self.core.terminated && self.core.phase == StepComplete {
+            self.core.phase = StepFailed;
+            self.log(
+                Status::Discard,
+                "logStatusDiscard",
+                &format!(
+                    "{F}: the scene has finished by its end rule at t = {}; fmi2Terminated is true",
+                    self.core.last_successful
+                ),
+            );
+            return Status::Discard;
+        }
+        if let Err(s) = self.allowed(F, &[StepComplete]) {
+            return s;
+        }
+        self.trace(|| format!("{F}(currentCommunicationPoint {tc}, communicationStepSize {h})"));
+        if !(tc.is_finite() && h.is_finite() && h > 0.0) {
+            return self.error(
+                F,
+                format!("currentCommunicationPoint = {tc} and communicationStepSize = {h} must be finite, the step positive"),
+            );
+        }
+        let t = self.core.time;
+        let tol = TIME_TOLERANCE * h.max(t.abs()).max(tc.abs()).max(1e-300);
+        if (tc - t).abs() > tol {
+            return self.error(
+                F,
+                format!("expected currentCommunicationPoint = {t} but was {tc}"),
+            );
+        }
+        if let Some(stop) = self.core.stop_time {
+            if tc + h > stop + tol {
+                return self.error(
+                    F,
+                    format!("the step to {} goes past the stop time {stop}", tc + h),
+                );
+            }
+        }
+        let t0 = self.core.start_time;
+        let rate = self.core.values[var(Var::InjectionRate)];
+        let drate = self.core.derivs[var(Var::InjectionRate)];
+        let sx = self.core.values[var(Var::SigmaX)];
+        let dsx = self.core.derivs[var(Var::SigmaX)];
+        let sy = self.core.values[var(Var::SigmaY)];
+        let dsy = self.core.derivs[var(Var::SigmaY)];
+        let target = tc + h - t0;
+        let sim = self
+            .sim
+            .as_mut()
+            .expect("a stepping instance has a simulation");
+        if let SceneState::Hf(hf) = &mut sim.scene {
+            hf.rate_input = RateInput::Linear {
+                t_ref: tc - t0,
+                rate,
+                slope: drate,
+            };
+            hf.stress_input = Some(crate::scenes::hf::StressInput {
+                t_ref: tc - t0,
+                sigma: [sx, sy],
+                slope: [dsx, dsy],
+            });
+        }
+        let result = sim.advance_until(u64::MAX, target);
+        let reached = match &sim.scene {
+            SceneState::Hf(hf) => hf.time(&sim.world),
+            _ => target,
+        };
+        let finite = self
+            .hf()
+            .is_some_and(|(s, h)| h.fluid.hole_pressure().is_finite() && s.world.dt.is_finite());
+        match result {
+            Err(e) => self.discard(F, tc, &format!("the simulation failed: {e}")),
+            Ok(_) if !finite => self.discard(F, tc, "the injection pressure is not finite"),
+            Ok(done) => {
+                let dt = self.sim.as_ref().map_or(0.0, |s| s.world.dt);
+                if done {
+                    self.core.terminated = true;
+                    let reason = self
+                        .hf()
+                        .and_then(|(_, h)| h.end_reason)
+                        .map(|r| format!("{r:?}"))
+                        .unwrap_or_default();
+                    if reached + 0.5 * dt < target {
+                        // finished inside the step
+                        self.core.last_successful = t0 + reached;
+                        self.core.time = t0 + reached;
+                        self.core.phase = StepFailed;
+                        self.log(
+                            Status::Discard,
+                            "logStatusDiscard",
+                            &format!(
+                                "{F}: the scene finished by its end rule ({reason}) at t = {}; fmi2Terminated is true",
+                                t0 + reached
+                            ),
+                        );
+                        return Status::Discard;
+                    }
+                }
+                self.core.time = tc + h;
+                self.core.last_successful = tc + h;
+                Status::Ok
+            }
+        }
+    }
+
+    fn discard(&mut self, func: &str, tc: f64, what: &str) -> Status {
+        self.core.discarded = true;
+        self.core.phase = StepFailed;
+        self.core.last_successful = tc;
+        self.log(
+            Status::Discard,
+            "logStatusDiscard",
+            &format!("{func}: {what}; the step from t = {tc} is discarded: restore an FMU state saved at or before it (fmi2SetFMUstate) or terminate"),
+        );
+        Status::Discard
+    }
+
+    pub fn last_successful_time(&self, func: &str) -> Result<f64, Status> {
+        self.allowed(func, STATUS_QUERIES)?;
+        Ok(self.core.last_successful)
+    }
+
+    pub fn terminated(&self, func: &str) -> Result<bool, Status> {
+        self.allowed(func, STATUS_QUERIES)?;
+        Ok(self.core.terminated)
+    }
+
+    // ---------------------------------------------------------------- FMU states
+
+    fn capture(&self) -> FmuState {
+        FmuState {
+            core: self.core.clone(),
+            sim: self.sim.as_ref().map(|s| s.snapshot()),
+        }
+    }
+
+    /// fmi2GetFMUstate: a new state, or `existing` overwritten. Returns its handle.
+    pub fn get_state(
+        &mut self,
+        existing: Option<*const FmuState>,
+    ) -> Result<*const FmuState, Status> {
+        const F: &str = "fmi2GetFMUstate";
+        self.allowed(F, ANY)?;
+        let st = self.capture();
+        self.store_state(F, existing, st)
+    }
+
+    fn store_state(
+        &mut self,
+        func: &str,
+        existing: Option<*const FmuState>,
+        st: FmuState,
+    ) -> Result<*const FmuState, Status> {
+        if let Some(p) = existing {
+            match self.states.iter_mut().find(|b| std::ptr::eq(&***b, p)) {
+                Some(b) => {
+                    **b = st;
+                    return Ok(p);
+                }
+                None => {
+                    return Err(self.error(
+                        func,
+                        "the FMU state to overwrite is not one of this instance's",
+                    ))
+                }
+            }
+        }
+        let b = Box::new(st);
+        let p: *const FmuState = &*b;
+        self.states.push(b);
+        Ok(p)
+    }
+
+    fn find_state(&self, func: &str, p: *const FmuState) -> Result<usize, Status> {
+        self.states
+            .iter()
+            .position(|b| std::ptr::eq(&**b, p))
+            .ok_or_else(|| {
+                self.error(
+                    func,
+                    "unknown FMU state (not made by this instance, or already freed)",
+                )
+            })
+    }
+
+    pub fn set_state(&mut self, p: *const FmuState) -> Status {
+        const F: &str = "fmi2SetFMUstate";
+        if let Err(s) = self.allowed(F, ANY) {
+            return s;
+        }
+        let k = match self.find_state(F, p) {
+            Ok(k) => k,
+            Err(s) => return s,
+        };
+        let st = &self.states[k];
+        let core = st.core.clone();
+        let snap = st.sim.clone();
+        match snap {
+            None => self.sim = None,
+            Some(snap) => match &mut self.sim {
+                Some(sim) if sim.params.numerics.threads == snap.params.numerics.threads => {
+                    sim.restore(&snap)
+                }
+                _ => match Simulation::from_snapshot(snap) {
+                    Ok(sim) => self.sim = Some(sim),
+                    Err(e) => return self.error(F, format!("the state cannot be restored: {e}")),
+                },
+            },
+        }
+        self.core = core;
+        self.trace(|| format!("{F}: restored t = {}", self.core.time));
+        Status::Ok
+    }
+
+    pub fn free_state(&mut self, p: *const FmuState) -> Status {
+        const F: &str = "fmi2FreeFMUstate";
+        match self.find_state(F, p) {
+            Ok(k) => {
+                self.states.swap_remove(k);
+                Status::Ok
+            }
+            Err(s) => s,
+        }
+    }
+
+    /// The fixed parameters a state depends on (the thread count is not one: results do not
+    /// depend on it).
+    fn fixed_params(values: &[f64]) -> Vec<(String, f64)> {
+        VARS.iter()
+            .enumerate()
+            .filter(|(_, v)| v.causality == Causality::Parameter && v.var != Var::Threads)
+            .map(|(k, v)| (v.name.to_string(), values[k]))
+            .collect()
+    }
+
+    fn hash_params(ps: &[(String, f64)]) -> u64 {
+        let mut bytes = Vec::new();
+        for (n, v) in ps {
+            bytes.extend_from_slice(n.as_bytes());
+            bytes.extend_from_slice(&v.to_bits().to_le_bytes());
+        }
+        crate::math::fnv1a(&bytes)
+    }
+
+    pub fn serialize_state(&self, p: *const FmuState) -> Result<Vec<u8>, Status> {
+        const F: &str = "fmi2SerializeFMUstate";
+        self.allowed(F, ANY)?;
+        let k = self.find_state(F, p)?;
+        let st = &self.states[k];
+        let params = Self::fixed_params(&st.core.values);
+        let header = Header {
+            magic: MAGIC.into(),
+            format: STATE_FORMAT,
+            guid: model::GUID.into(),
+            version: env!("CARGO_PKG_VERSION").into(),
+            params_hash: Self::hash_params(&params),
+            params,
+        };
+        let o = crate::simulation::bincode_options(u64::MAX);
+        let mut out = o
+            .serialize(&header)
+            .map_err(|e| self.error(F, e.to_string()))?;
+        o.serialize_into(&mut out, &**st)
+            .map_err(|e| self.error(F, e.to_string()))?;
+        Ok(out)
+    }
+
+    pub fn deserialize_state(
+        &mut self,
+        bytes: &[u8],
+        existing: Option<*const FmuState>,
+    ) -> Result<*const FmuState, Status> {
+        const F: &str = "fmi2DeSerializeFMUstate";
+        self.allowed(F, ANY)?;
+        let mut cur = std::io::Cursor::new(bytes);
+        // the limit bounds every length prefix by the bytes there are (no huge allocation
+        // from damaged input)
+        let o = crate::simulation::bincode_options(bytes.len() as u64);
+        let header: Header = match o.deserialize_from::<_, Header>(&mut cur) {
+            Ok(h) if h.magic == MAGIC => h,
+            _ => return Err(self.error(F, "the bytes are not a serialised hbsfrac FMU state")),
+        };
+        if header.guid != model::GUID || header.format != STATE_FORMAT {
+            return Err(self.error(
+                F,
+                format!(
+                    "the state comes from another build (hbsfrac {}, GUID {}, state format {}); this FMU is hbsfrac {}, GUID {}, state format {}",
+                    header.version, header.guid, header.format, env!("CARGO_PKG_VERSION"), model::GUID, STATE_FORMAT
+                ),
+            ));
+        }
+        let mine = Self::fixed_params(&self.core.values);
+        if header.params_hash != Self::hash_params(&mine) {
+            let diff: Vec<String> = header
+                .params
+                .iter()
+                .zip(&mine)
+                .filter(|(a, b)| a.1.to_bits() != b.1.to_bits())
+                .map(|(a, b)| format!("{} = {} in the state, {} here", a.0, a.1, b.1))
+                .collect();
+            return Err(self.error(
+                F,
+                format!(
+                    "the state was made with other parameters ({}); set the same parameters before restoring it",
+                    diff.join("; ")
+                ),
+            ));
+        }
+        let st: FmuState = match o.deserialize_from::<_, FmuState>(&mut cur) {
+            Ok(s) => s,
+            Err(e) => return Err(self.error(F, format!("the state is damaged: {e}"))),
+        };
+        if cur.position() as usize != bytes.len() {
+            return Err(self.error(
+                F,
+                "the state has trailing bytes (damaged or truncated size)",
+            ));
+        }
+        self.store_state(F, existing, st)
+    }
+}
+
+/// Put one variable's value into the parameters (inputs give the initial stresses and rate;
+/// outputs nothing). Exhaustive over [`Var`], so the XML and this code cannot drift apart.
+fn apply(p: &mut Params, v: Var, x: f64) {
+    match v {
+        Var::InjectionRate => p.hf.injection_rate = x,
+        Var::SigmaX => p.hf.sigma_x = x,
+        Var::SigmaY => p.hf.sigma_y = x,
+        Var::HydrateSaturation => p.sample.hydrate_saturation = x,
+        Var::Width => p.hf.width = x,
+        Var::Height => p.hf.height = x,
+        Var::HoleRadius => p.hf.hole_radius = x,
+        Var::K0 => p.fluid.k0 = x,
+        Var::TokyoExponent => p.fluid.tokyo_exponent = x,
+        Var::FluidViscosity => p.fluid.viscosity = x,
+        Var::FluidBulkModulus => p.fluid.bulk_modulus = x,
+        Var::PorePressure => p.fluid.p0 = x,
+        Var::DtSafety => p.numerics.dt_safety = x,
+        Var::AeWindow => p.hf.ae_window = x,
+        Var::BreakdownDrop => p.hf.breakdown_drop = x,
+        Var::HoleCrackDistance => p.hf.hole_crack_distance = x,
+        Var::AfterBreakdown => p.hf.after_breakdown = x,
+        Var::ExtentFraction => p.hf.extent_fraction = x,
+        Var::TMax => p.hf.t_max = x,
+        Var::Seed => p.seed = x as u64,
+        Var::Threads => p.numerics.threads = x as usize,
+        // applied first, in Instance::params
+        Var::Preset => {}
+        Var::DrainedBoundary => {
+            p.fluid.boundary = if x != 0.0 {
+                FarBoundary::Drained
+            } else {
+                FarBoundary::NoFlow
+            }
+        }
+        Var::InjectionPressure
+        | Var::BreakdownPressure
+        | Var::InjectedVolume
+        | Var::FractureExtent
+        | Var::WallStressX
+        | Var::WallStressY
+        | Var::DrainedVolume
+        | Var::BreakdownTime
+        | Var::FractureOrientation
+        | Var::HoleWallDisplacement
+        | Var::CrackCount
+        | Var::TensileCracks
+        | Var::ShearCracks
+        | Var::CracksSs
+        | Var::CracksSh
+        | Var::CracksHh
+        | Var::AeEvents
+        | Var::Breakdown => {}
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn start_values_give_the_default_scene() {
+        let i = Instance::new("t", None, Box::new(|_, _, _| {}), false);
+        let mut p = Params::default();
+        p.scene = SceneKind::Hf;
+        assert_eq!(
+            i.params(),
+            p,
+            "the XML start values must be the CLI defaults"
+        );
+    }
+}
