@@ -3,7 +3,8 @@
   The FMI 2.0 contract of hbsfrac, written by hand: the one source of truth for the variables.
   build.rs reads this file and generates the value-reference table and the GUID that src/fmi/
   uses (an exhaustive match over the generated variable enum), so code and XML cannot drift.
-  Change the GUID whenever the interface changes.
+  Change the GUID whenever the interface changes. (No author attribute: the fmi crate 0.7
+  parser, which the Rust test loads this FMU with, refuses it although FMI 2.0 allows it.)
 
   Volumes and rates are per metre of thickness (the model is 2D): "m3" is m^3 per metre.
   Time is injection time: t = startTime is the start of injection into the consolidated sample.
@@ -13,7 +14,7 @@
   modelName="hbsfrac"
   guid="{9250d3b8-3e29-4b34-ba76-8b6a08200d10}"
   description="2D bonded-disk DEM of hydraulic fracturing in hydrate-bearing sediments (Liang et al., Energies 2023, 16, 7502): bonded disks, Cundall pore-network flow, servo walls, central injection hole"
-  author="hbsfrac developers"
+  copyright="hbsfrac developers"
   version="0.1.0"
   license="MIT OR Apache-2.0"
   generationTool="hbsfrac (hand-written modelDescription.xml)"
@@ -254,7 +255,7 @@
     <!-- 38 -->
     <ScalarVariable name="seed" valueReference="120" causality="parameter" variability="fixed"
       description="Seed of the sample (packing and hydrate placement)">
-      <Integer min="0" max="2147483647" start="1"/>
+      <Integer min="0" max="2147483647" start="0"/>
     </ScalarVariable>
     <!-- 39 -->
     <ScalarVariable name="threads" valueReference="121" causality="parameter" variability="fixed"

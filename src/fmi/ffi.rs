@@ -197,13 +197,14 @@ unsafe fn instantiate(
     let log = Box::new(move |status: Status, category: &str, msg: &str| {
         if let Some(f) = logger {
             let cat = to_c(category);
-            let m = to_c(msg);
+            // the message is the format string itself, '%' escaped: right for a master
+            // that formats it and readable for one that prints it as is
+            let m = to_c(&msg.replace('%', "%%"));
             f(
                 env as Env,
                 cname.as_ptr(),
                 status as c_int,
                 cat.as_ptr(),
-                c"%s".as_ptr(),
                 m.as_ptr(),
             );
         }
@@ -229,10 +230,12 @@ unsafe fn instantiate(
     }
     match cstr(guid) {
         Some(g) if g == model::GUID => {}
-        Some(g) => return refuse(&format!(
+        Some(g) => {
+            return refuse(&format!(
             "GUID {g} does not match this FMU's {} (a modelDescription.xml from another build?)",
             model::GUID
-        )),
+        ))
+        }
         None => return refuse("fmuGUID is a null pointer"),
     }
     let resources = match cstr(resource_location) {

@@ -985,4 +985,65 @@ mod tests {
             "the XML start values must be the CLI defaults"
         );
     }
+
+    fn small(log: std::sync::Arc<std::sync::Mutex<Vec<String>>>) -> Instance {
+        let l = log.clone();
+        let mut i = Instance::new(
+            "t",
+            None,
+            Box::new(move |_, _, m| l.lock().unwrap().push(m.to_string())),
+            false,
+        );
+        let set = |i: &mut Instance, v: Var, x: f64| {
+            let info = &VARS[var(v)];
+            let kind = if info.kind == Kind::Enumeration {
+                Kind::Integer
+            } else {
+                info.kind
+            };
+            assert_eq!(i.set("set", kind, &[info.vr], &[x]), Status::Ok);
+        };
+        assert_eq!(i.setup_experiment(None, 0.0, None), Status::Ok);
+        set(&mut i, Var::Width, 3e-3);
+        set(&mut i, Var::Height, 3e-3);
+        set(&mut i, Var::K0, 1e-15);
+        set(&mut i, Var::HydrateSaturation, 0.0);
+        set(&mut i, Var::Threads, 1.0);
+        set(&mut i, Var::InjectionRate, 1e-4);
+        assert_eq!(i.enter_initialization_mode(), Status::Ok);
+        assert_eq!(i.exit_initialization_mode(), Status::Ok);
+        i
+    }
+
+    /// An instability found while stepping (here a particle's velocity made NaN, as a blown-up
+    /// integration leaves it) gives fmi2Discard with the last successful time; a further
+    /// doStep without a restore is an error; restoring a saved state steps again, exactly as
+    /// before.
+    #[test]
+    fn instability_is_a_discard_and_a_restore_recovers() {
+        let log = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+        let mut i = small(log.clone());
+        let h = 1e-4;
+        assert_eq!(i.do_step(0.0, h), Status::Ok);
+        let saved = i.get_state(None).unwrap();
+        assert_eq!(i.do_step(h, h), Status::Ok);
+        let good = i.output(Var::InjectionPressure);
+        assert_eq!(i.set_state(saved), Status::Ok);
+        i.sim.as_mut().unwrap().world.p.vel[0].x = f64::NAN;
+        assert_eq!(i.do_step(h, h), Status::Discard);
+        assert_eq!(i.last_successful_time("q"), Ok(h));
+        assert_eq!(i.terminated("q"), Ok(false));
+        assert!(log.lock().unwrap().iter().any(|m| m.contains("non-finite")));
+        assert_eq!(i.do_step(h, h), Status::Error);
+        assert!(log
+            .lock()
+            .unwrap()
+            .iter()
+            .any(|m| m.contains("restore an FMU state")));
+        assert_eq!(i.set_state(saved), Status::Ok);
+        assert_eq!(i.do_step(h, h), Status::Ok);
+        assert_eq!(i.output(Var::InjectionPressure).to_bits(), good.to_bits());
+        assert_eq!(i.free_state(saved), Status::Ok);
+        assert_eq!(i.set_state(saved), Status::Error);
+    }
 }
