@@ -72,6 +72,8 @@ pub struct Summary {
     pub simulated_time_s: f64,
     pub dt_s: f64,
     pub wall_time_s: f64,
+    /// Of the wall time: sample preparation or loading and scene setup.
+    pub setup_time_s: f64,
     pub finished: bool,
     /// Cracks of the loading stage.
     pub cracks: CrackCounts,
@@ -137,6 +139,7 @@ pub struct Snapshot {
     pub monitor: CrackMonitor,
     pub prep_monitor: CrackMonitor,
     pub wall_time: f64,
+    pub setup_time: f64,
     pub steps_at_start: u64,
     pub region: (Vec2, Vec2),
     pub debris: usize,
@@ -192,6 +195,7 @@ pub struct Simulation {
     pool: Pool,
     threads: usize,
     wall_time: f64,
+    setup_time: f64,
     steps_at_start: u64,
     region: (Vec2, Vec2),
     debris: usize,
@@ -338,6 +342,7 @@ impl Simulation {
             pool,
             threads,
             wall_time: t0.elapsed().as_secs_f64(),
+            setup_time: t0.elapsed().as_secs_f64(),
             steps_at_start,
             region: (Vec2::new(x0, y0), Vec2::new(x1, y1)),
             debris: 0,
@@ -354,6 +359,7 @@ impl Simulation {
             monitor: self.monitor.clone(),
             prep_monitor: self.prep_monitor.clone(),
             wall_time: self.wall_time,
+            setup_time: self.setup_time,
             steps_at_start: self.steps_at_start,
             region: self.region,
             debris: self.debris,
@@ -370,6 +376,7 @@ impl Simulation {
         self.monitor = s.monitor.clone();
         self.prep_monitor = s.prep_monitor.clone();
         self.wall_time = s.wall_time;
+        self.setup_time = s.setup_time;
         self.steps_at_start = s.steps_at_start;
         self.region = s.region;
         self.debris = s.debris;
@@ -391,6 +398,7 @@ impl Simulation {
             pool,
             threads,
             wall_time: s.wall_time,
+            setup_time: s.setup_time,
             steps_at_start: s.steps_at_start,
             region: s.region,
             debris: s.debris,
@@ -483,6 +491,7 @@ impl Simulation {
             simulated_time_s: self.world.time,
             dt_s: self.world.dt,
             wall_time_s: self.wall_time,
+            setup_time_s: self.setup_time,
             finished: self.scene.finished(),
             cracks: self.monitor.counts.clone(),
             prep_cracks: self.prep_monitor.counts.clone(),
