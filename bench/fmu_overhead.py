@@ -5,11 +5,14 @@ run of the same scene (issue 4), and the FMU's initialisation time.
 
 Runs the default hf scene (the paper's defaults, default preset) for --stop seconds of
 injection: once natively (`hbsfrac run --t-max STOP`), once as the FMU stepped by fmpy's
-FMU2Slave at --step, with the same parameters. Reports stepping wall time of each (setup
+FMU2Slave at --step, with the same parameters, --repeat times each, alternating (the
+fastest of each counts). Reports stepping wall time of each (setup
 excluded: the native summary's setup_time_s, the FMU's instantiate-to-exitInitializationMode
 time), the overhead ratio, the initialisation time with an empty user cache (the sample
-read from the FMU's resources) and with a warm one, and checks that both runs end in the same
-state (injection pressure and crack count). Writes docs/bench/fmu_overhead.json.
+read from the FMU's resources) and with a warm one, and the final injection pressure and
+crack count of both (the native run ends at the first cycle boundary at or after t_max, the
+FMU at the boundary nearest the last communication point, so they can be one cycle apart).
+Writes docs/bench/fmu_overhead.json.
 """
 import argparse
 import json
@@ -33,6 +36,7 @@ def main():
     ap.add_argument("--stop", type=float, default=1e-3)
     ap.add_argument("--step", type=float, default=1e-4)
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--repeat", type=int, default=2, help="runs of each; the fastest counts")
     a = ap.parse_args()
     if not FMU.is_file():
         subprocess.run([str(BIN), "fmu", "--out", str(FMU)], check=True)
@@ -40,14 +44,14 @@ def main():
     vr = {v.name: v.valueReference for v in md.modelVariables}
     unz = fmpy.extract(str(FMU))
 
-    # native
-    out = tempfile.mkdtemp()
-    t0 = time.perf_counter()
-    subprocess.run([str(BIN), "run", "--quiet", "--threads", str(a.threads), "--t-max", str(a.stop),
-                    "--out", out], check=True)
-    native_total = time.perf_counter() - t0
-    s = json.loads((pathlib.Path(out) / "summary.json").read_text())
-    native_step = s["wall_time_s"] - s["setup_time_s"]
+    def native():
+        out = tempfile.mkdtemp()
+        t0 = time.perf_counter()
+        subprocess.run([str(BIN), "run", "--quiet", "--threads", str(a.threads), "--t-max",
+                        str(a.stop), "--out", out], check=True)
+        total = time.perf_counter() - t0
+        s = json.loads((pathlib.Path(out) / "summary.json").read_text())
+        return s["wall_time_s"] - s["setup_time_s"], total, s
 
     def instance(name):
         f = FMU2Slave(guid=md.guid, unzipDirectory=unz, modelIdentifier="hbsfrac", instanceName=name)
@@ -70,26 +74,37 @@ def main():
     else:
         os.environ["HBSFRAC_CACHE_DIR"] = old
 
-    f, init_warm = instance("bench")
-    n = int(round(a.stop / a.step))
-    t = 0.0
-    t0 = time.perf_counter()
-    for k in range(n):
-        f.doStep(currentCommunicationPoint=t, communicationStepSize=a.step)
-        t = (k + 1) * a.step
-        f.getReal([vr["injection_pressure"], vr["wall_stress_x"], vr["wall_stress_y"]])
-        f.getInteger([vr["crack_count"]])
-    fmu_step = time.perf_counter() - t0
-    p = f.getReal([vr["injection_pressure"]])[0]
-    cracks = f.getInteger([vr["crack_count"]])[0]
-    f.terminate()
-    f.freeInstance()
+    def fmu():
+        f, init_warm = instance("bench")
+        n = int(round(a.stop / a.step))
+        t = 0.0
+        t0 = time.perf_counter()
+        for k in range(n):
+            f.doStep(currentCommunicationPoint=t, communicationStepSize=a.step)
+            t = (k + 1) * a.step
+            f.getReal([vr["injection_pressure"], vr["wall_stress_x"], vr["wall_stress_y"]])
+            f.getInteger([vr["crack_count"]])
+        stepping = time.perf_counter() - t0
+        p = f.getReal([vr["injection_pressure"]])[0]
+        cracks = f.getInteger([vr["crack_count"]])[0]
+        f.terminate()
+        f.freeInstance()
+        return stepping, init_warm, p, cracks
 
+    nat, fm = [], []
+    for _ in range(a.repeat):
+        nat.append(native())
+        fm.append(fmu())
+    native_step, native_total, s = min(nat, key=lambda r: r[0])
+    fmu_step, init_warm, p, cracks = min(fm, key=lambda r: r[0])
     res = {
         "scene": "hf default (10 mm, Sh 0.55, default preset)",
         "injection_time_s": a.stop,
         "communication_step_s": a.step,
         "threads": a.threads,
+        "repeats": a.repeat,
+        "native_stepping_all_s": [r[0] for r in nat],
+        "fmu_stepping_all_s": [r[0] for r in fm],
         "native_steps": s["steps"],
         "native_stepping_s": native_step,
         "native_total_process_s": native_total,
