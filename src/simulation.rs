@@ -437,7 +437,7 @@ impl Simulation {
             done = pool.install(|| scene.advance(world, monitor, k, until))?;
             let ran = self.world.steps - before;
             left -= k;
-            if ran > 0 && self.world.steps % HEALTH_INTERVAL == 0 {
+            if ran > 0 && self.world.steps.is_multiple_of(HEALTH_INTERVAL) {
                 self.debris += self
                     .world
                     .check_health(self.region.0, self.region.1)

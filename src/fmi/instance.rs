@@ -117,6 +117,8 @@ pub struct Instance {
     core: Core,
     sim: Option<Simulation>,
     /// FMU states handed out to the master (freed by fmi2FreeFMUstate or with the instance).
+    /// Boxed: the master holds their addresses, which must not move when the vector grows.
+    #[allow(clippy::vec_box)]
     states: Vec<Box<FmuState>>,
 }
 
@@ -288,8 +290,10 @@ impl Instance {
 
     /// The simulation parameters from the variable values.
     pub fn params(&self) -> Params {
-        let mut p = Params::default();
-        p.scene = SceneKind::Hf;
+        let mut p = Params {
+            scene: SceneKind::Hf,
+            ..Default::default()
+        };
         let pv = &VARS[var(Var::Preset)];
         let code = self.core.values[var(Var::Preset)] as i64;
         let preset = pv
@@ -788,8 +792,14 @@ impl Instance {
             Err(s) => return s,
         };
         let st = &self.states[k];
-        let core = st.core.clone();
-        let snap = st.sim.clone();
+        let mut core = st.core.clone();
+        let mut snap = st.sim.clone();
+        // the thread count is this instance's own choice (results do not depend on it)
+        let threads = self.core.values[var(Var::Threads)];
+        core.values[var(Var::Threads)] = threads;
+        if let Some(s) = &mut snap {
+            s.params.numerics.threads = threads as usize;
+        }
         match snap {
             None => self.sim = None,
             Some(snap) => match &mut self.sim {
@@ -977,8 +987,10 @@ mod tests {
     #[test]
     fn start_values_give_the_default_scene() {
         let i = Instance::new("t", None, Box::new(|_, _, _| {}), false);
-        let mut p = Params::default();
-        p.scene = SceneKind::Hf;
+        let p = Params {
+            scene: SceneKind::Hf,
+            ..Default::default()
+        };
         assert_eq!(
             i.params(),
             p,

@@ -58,8 +58,10 @@ pub fn build(out: &Path, lib: &Path, ship_sample: bool) -> Result<Packaged> {
     let tmp = std::env::temp_dir().join(format!("hbsfrac-fmu-{}", std::process::id()));
     if ship_sample {
         let _ = std::fs::remove_dir_all(&tmp);
-        let mut p = Params::default();
-        p.scene = SceneKind::Hf;
+        let p = Params {
+            scene: SceneKind::Hf,
+            ..Default::default()
+        };
         let opts = RunOptions {
             export_sample: Some(tmp.clone()),
             ..Default::default()
