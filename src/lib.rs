@@ -21,5 +21,6 @@ pub mod simulation;
 pub use params::SceneKind;
 pub use simulation::{RunOptions, Simulation, Snapshot, Summary};
 pub mod bench;
+pub mod checkpoint;
 pub mod plot;
 pub mod study;

@@ -456,9 +456,45 @@ impl Simulation {
     }
 
     /// Run to the scene's end rule, calling `progress` with the fraction done.
-    pub fn run(&mut self, mut progress: impl FnMut(f64)) -> Result<Summary> {
-        while !self.advance(500)? {
+    pub fn run(&mut self, progress: impl FnMut(f64)) -> Result<Summary> {
+        self.run_checkpointed(None, progress, |_, _| Ok(()))
+    }
+
+    /// Scene time: injection time in the hf scene, simulated time otherwise (s).
+    pub fn scene_time(&self) -> f64 {
+        match &self.scene {
+            SceneState::Hf(h) => h.time(&self.world),
+            _ => self.world.time,
+        }
+    }
+
+    /// Run to the scene's end rule; with `checkpoints = Some((every, next))` call `save`
+    /// with the simulation and the following checkpoint time each time the scene time
+    /// reaches `next` (the hf scene stops at the cycle boundary nearest to it; the others at
+    /// the first chunk end past it). Checkpoints do not change the run: where a run is cut
+    /// into calls never changes its numbers.
+    pub fn run_checkpointed(
+        &mut self,
+        checkpoints: Option<(f64, f64)>,
+        mut progress: impl FnMut(f64),
+        mut save: impl FnMut(&Simulation, f64) -> Result<()>,
+    ) -> Result<Summary> {
+        let mut next = checkpoints.map(|c| c.1);
+        loop {
+            let until = next.unwrap_or(f64::INFINITY);
+            let done = self.advance_until(500, until)?;
             progress(self.scene.progress(&self.world));
+            if done {
+                break;
+            }
+            if let (Some((every, _)), Some(n)) = (checkpoints, next.as_mut()) {
+                if self.scene_time() + 0.5 * self.world.dt >= *n {
+                    while *n <= self.scene_time() + 0.5 * self.world.dt {
+                        *n += every;
+                    }
+                    save(self, *n)?;
+                }
+            }
         }
         progress(1.0);
         Ok(self.summary())

@@ -280,3 +280,106 @@ fn study_writes_one_row_per_run() {
     study();
     assert_eq!(std::fs::read_to_string(out.join("study.csv")).unwrap(), csv);
 }
+
+/// A run killed after a checkpoint and resumed from it ends in the same state (hash and
+/// summary numbers) as the run straight through; a truncated or foreign checkpoint is
+/// refused with a message, and the good one is still usable afterwards.
+#[test]
+fn checkpoint_resume_is_bitwise_and_bad_checkpoints_are_refused() {
+    let cache = tmp("ckcache");
+    let args = [
+        "run",
+        "--scene",
+        "hf",
+        "--width",
+        "3e-3",
+        "--height",
+        "3e-3",
+        "--sh",
+        "0",
+        "--rate",
+        "1e-4",
+        "--set",
+        "fluid.k0=1e-15",
+        "--t-max",
+        "1.5e-3",
+        "--threads",
+        "1",
+        "--quiet",
+    ];
+    let straight = tmp("straight");
+    let st = bin()
+        .args(args)
+        .arg("--out")
+        .arg(&straight)
+        .env("HBSFRAC_CACHE_DIR", &cache)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let a = summary(&straight);
+
+    let cut = tmp("cut");
+    let ck = cut.join("checkpoint.bin");
+    let mut child = bin()
+        .args(args)
+        .args(["--checkpoint-every", "3e-4", "--out"])
+        .arg(&cut)
+        .env("HBSFRAC_CACHE_DIR", &cache)
+        .spawn()
+        .unwrap();
+    // kill it once a checkpoint exists (or let it finish if it is faster than the poll)
+    let t0 = std::time::Instant::now();
+    while !ck.exists() && t0.elapsed().as_secs() < 300 {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    assert!(ck.exists(), "no checkpoint written");
+    let _ = std::fs::remove_file(cut.join("summary.json"));
+    let st = bin()
+        .args(["resume", "--quiet"])
+        .arg(&ck)
+        .env("HBSFRAC_CACHE_DIR", &cache)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let b = summary(&cut);
+    assert_eq!(a["state_hash"], b["state_hash"]);
+    assert_eq!(a["steps"], b["steps"]);
+    assert_eq!(a["final_pressure_pa"], b["final_pressure_pa"]);
+    assert_eq!(a["cracks"], b["cracks"]);
+
+    // damaged and foreign files
+    let bytes = std::fs::read(&ck).unwrap();
+    let bad = cut.join("truncated.bin");
+    std::fs::write(&bad, &bytes[..bytes.len() / 2]).unwrap();
+    let out = bin()
+        .args(["resume", "--quiet"])
+        .arg(&bad)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let msg = String::from_utf8_lossy(&out.stderr);
+    assert!(msg.contains("damaged or truncated"), "{msg}");
+    let foreign = cut.join("foreign.bin");
+    std::fs::write(&foreign, b"{\"not\": \"a checkpoint\"}").unwrap();
+    let out = bin()
+        .args(["resume", "--quiet"])
+        .arg(&foreign)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not an hbsfrac checkpoint"));
+    // the good checkpoint is untouched and still resumes
+    assert_eq!(std::fs::read(&ck).unwrap(), bytes);
+    let again = tmp("again");
+    let st = bin()
+        .args(["resume", "--quiet", "--out"])
+        .arg(&again)
+        .arg(&ck)
+        .env("HBSFRAC_CACHE_DIR", &cache)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    assert_eq!(summary(&again)["state_hash"], a["state_hash"]);
+}

@@ -1,4 +1,4 @@
-//! The hbsfrac command line: `run`, `study`, `calibrate`, `bench`, `fmu`. With no arguments it runs the main
+//! The hbsfrac command line: `run`, `resume`, `study`, `calibrate`, `bench`, `fmu`. With no arguments it runs the main
 //! job (the default scene on its embedded defaults) and writes `out/`.
 
 use clap::{Args, Parser, Subcommand};
@@ -31,6 +31,8 @@ enum Cmd {
     Bench(BenchArgs),
     /// Package the FMI 2.0 Co-Simulation unit (.fmu).
     Fmu(FmuArgs),
+    /// Continue a run from its checkpoint (bitwise the same result as an uninterrupted run).
+    Resume(ResumeArgs),
 }
 
 #[derive(Args)]
@@ -177,6 +179,24 @@ struct RunArgs {
     /// Print the resolved parameters as JSON and exit.
     #[arg(long)]
     print_params: bool,
+    /// Write a checkpoint (the whole simulation state) every this much scene time (s;
+    /// injection time in hf); `hbsfrac resume` continues from it.
+    #[arg(long, value_name = "SECONDS")]
+    checkpoint_every: Option<f64>,
+    /// Checkpoint file (default OUT/checkpoint.bin), replaced atomically at each checkpoint.
+    #[arg(long)]
+    checkpoint: Option<PathBuf>,
+}
+
+#[derive(Args)]
+struct ResumeArgs {
+    /// A checkpoint written by `run --checkpoint-every`.
+    checkpoint: PathBuf,
+    /// Output directory (default: the one of the interrupted run).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    #[arg(long)]
+    quiet: bool,
 }
 
 #[derive(Args)]
@@ -388,7 +408,46 @@ fn opts(a: &ParamArgs) -> RunOptions {
 }
 
 fn run_one(p: Params, o: &RunOptions, quiet: bool) -> Result<(Simulation, Summary), Error> {
-    let bar = if quiet {
+    let bar = progress_bar(quiet, &p);
+    let mut sim = Simulation::with_options(p, o)?;
+    bar.set_message(format!("{}: loading", sim.params.scene.name()));
+    let summary = sim.run(|f| bar.set_position((f * 1000.0) as u64))?;
+    bar.finish_and_clear();
+    Ok((sim, summary))
+}
+
+/// Run `sim` to its end, writing a checkpoint to `path` every `every` of scene time.
+fn run_with_checkpoints(
+    mut sim: Simulation,
+    every: f64,
+    next: f64,
+    path: &std::path::Path,
+    out: &std::path::Path,
+    quiet: bool,
+) -> Result<(Simulation, Summary), Error> {
+    let bar = progress_bar(quiet, &sim.params);
+    bar.set_message(format!("{}: loading", sim.params.scene.name()));
+    let summary = sim.run_checkpointed(
+        Some((every, next)),
+        |f| bar.set_position((f * 1000.0) as u64),
+        |s, next| {
+            hbsfrac::checkpoint::write(
+                path,
+                &hbsfrac::checkpoint::Checkpoint {
+                    snapshot: s.snapshot(),
+                    every,
+                    next,
+                    out: out.to_path_buf(),
+                },
+            )
+        },
+    )?;
+    bar.finish_and_clear();
+    Ok((sim, summary))
+}
+
+fn progress_bar(quiet: bool, p: &Params) -> ProgressBar {
+    if quiet {
         ProgressBar::hidden()
     } else {
         let b = ProgressBar::new(1000);
@@ -402,12 +461,7 @@ fn run_one(p: Params, o: &RunOptions, quiet: bool) -> Result<(Simulation, Summar
         b.set_message(format!("{}: preparing sample", p.scene.name()));
         b.enable_steady_tick(std::time::Duration::from_millis(200));
         b
-    };
-    let mut sim = Simulation::with_options(p, o)?;
-    bar.set_message(format!("{}: loading", sim.params.scene.name()));
-    let summary = sim.run(|f| bar.set_position((f * 1000.0) as u64))?;
-    bar.finish_and_clear();
-    Ok((sim, summary))
+    }
 }
 
 fn print_table(s: &Summary) {
@@ -494,16 +548,55 @@ fn cmd_run(a: RunArgs) -> Result<(), Error> {
         println!("{}", serde_json::to_string_pretty(&p).unwrap());
         return Ok(());
     }
-    let (sim, s) = run_one(p, &opts(&a.p), a.quiet)?;
-    hbsfrac::io::write_outputs(&a.out, &sim, &s)?;
+    let (sim, s) = match a.checkpoint_every {
+        None => run_one(p, &opts(&a.p), a.quiet)?,
+        Some(every) => {
+            if !(every.is_finite() && every > 0.0) {
+                return Err(Error::param(
+                    "--checkpoint-every",
+                    every,
+                    "must be a positive number of seconds",
+                ));
+            }
+            let path = a
+                .checkpoint
+                .clone()
+                .unwrap_or_else(|| a.out.join("checkpoint.bin"));
+            let sim = Simulation::with_options(p, &opts(&a.p))?;
+            let next = sim.scene_time() + every;
+            run_with_checkpoints(sim, every, next, &path, &a.out, a.quiet)?
+        }
+    };
+    finish(&a.out, &sim, &s, a.quiet)
+}
+
+fn cmd_resume(a: ResumeArgs) -> Result<(), Error> {
+    let c = hbsfrac::checkpoint::read(&a.checkpoint)?;
+    let out = a.out.unwrap_or(c.out.clone());
+    let sim = Simulation::from_snapshot(c.snapshot)?;
     if !a.quiet {
-        print_table(&s);
+        eprintln!(
+            "resuming {} at scene time {:.6e} s (step {})",
+            sim.params.scene.name(),
+            sim.scene_time(),
+            sim.world.steps
+        );
+    }
+    let (sim, s) = run_with_checkpoints(sim, c.every, c.next, &a.checkpoint, &out, a.quiet)?;
+    finish(&out, &sim, &s, a.quiet)
+}
+
+fn finish(out: &std::path::Path, sim: &Simulation, s: &Summary, quiet: bool) -> Result<(), Error> {
+    let a_out = out;
+    hbsfrac::io::write_outputs(a_out, sim, s)?;
+    if !quiet {
+        print_table(s);
         let files = if s.hf.is_some() {
             "summary.json, timeseries.csv, ae.csv, cracks.csv, pressure_ae.png, crack_map.png, particles.vtk, cracks.vtk, network.vtk"
         } else {
             "summary.json, cracks.csv, curve.csv"
         };
-        println!("wrote {}/{files}", a.out.display());
+        println!("wrote {}/{files}", a_out.display());
     }
     Ok(())
 }
@@ -846,12 +939,15 @@ fn main() -> ExitCode {
             out: PathBuf::from("out"),
             quiet: false,
             print_params: false,
+            checkpoint_every: None,
+            checkpoint: None,
         }),
         Some(Cmd::Run(a)) => cmd_run(a),
         Some(Cmd::Calibrate(a)) => cmd_calibrate(a),
         Some(Cmd::Study(a)) => cmd_study(a),
         Some(Cmd::Bench(a)) => cmd_bench(a),
         Some(Cmd::Fmu(a)) => cmd_fmu(a),
+        Some(Cmd::Resume(a)) => cmd_resume(a),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,
