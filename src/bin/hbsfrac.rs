@@ -40,7 +40,8 @@ struct FmuArgs {
     /// Where to write the FMU.
     #[arg(long, default_value = "target/fmu/hbsfrac.fmu")]
     out: PathBuf,
-    /// The cdylib to ship (default: libhbsfrac.so next to this executable).
+    /// The cdylib to ship (default: libhbsfrac.so next to this executable, the native build;
+    /// scripts/fmu-portable passes the glibc-2.17 build of cargo-zigbuild).
     #[arg(long)]
     lib: Option<PathBuf>,
     /// Do not ship the default scene's prepared sample in resources/ (instances then
@@ -60,8 +61,9 @@ fn cmd_fmu(a: FmuArgs) -> Result<(), Error> {
     }
     let p = hbsfrac::fmi::package::build(&a.out, &lib, !a.no_sample)?;
     println!(
-        "wrote {} ({:.1} MB, sample {}) in {:.1} s",
+        "wrote {} (library {}; {:.1} MB, sample {}) in {:.1} s",
         p.path.display(),
+        lib.display(),
         p.bytes as f64 / 1e6,
         p.shipped_sample.as_deref().unwrap_or("not shipped"),
         t0.elapsed().as_secs_f64()
