@@ -533,6 +533,40 @@ impl std::str::FromStr for Preset {
 }
 
 impl Params {
+    /// Read a scene file: every parameter of a run, TOML (`.toml`) or JSON (any other
+    /// extension), any subset of the full set (the rest keeps its defaults). An unknown key
+    /// or a value of the wrong type is refused with the key's path; the values are then
+    /// validated (path and allowed range).
+    pub fn from_file(path: &std::path::Path) -> Result<Params> {
+        let text =
+            std::fs::read_to_string(path).map_err(|e| Error::io(path.display().to_string(), e))?;
+        let bad = |at: String, e: String| Error::Data {
+            path: path.display().to_string(),
+            what: if at.is_empty() || at == "." {
+                e
+            } else {
+                format!("at `{at}`: {e}")
+            },
+        };
+        let p: Params = if path.extension().is_some_and(|x| x == "toml") {
+            let de =
+                toml::Deserializer::parse(&text).map_err(|e| bad(String::new(), e.to_string()))?;
+            serde_path_to_error::deserialize(de)
+                .map_err(|e| bad(e.path().to_string(), e.inner().message().to_string()))?
+        } else {
+            let mut de = serde_json::Deserializer::from_str(&text);
+            serde_path_to_error::deserialize(&mut de)
+                .map_err(|e| bad(e.path().to_string(), e.inner().to_string()))?
+        };
+        p.validate()?;
+        Ok(p)
+    }
+
+    /// The full scene as TOML (every parameter, defaults included): `run --print-scene`.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("parameters serialise to TOML")
+    }
+
     /// Set the numerical knobs of a preset.
     pub fn apply_preset(&mut self, p: Preset) {
         self.preset = p;

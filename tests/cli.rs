@@ -383,3 +383,105 @@ fn checkpoint_resume_is_bitwise_and_bad_checkpoints_are_refused() {
     assert!(st.success());
     assert_eq!(summary(&again)["state_hash"], a["state_hash"]);
 }
+
+/// A scene file round-trips: `--print-scene` of a command line, run from that file (the
+/// summary records the same parameters), and `run FILE --print-scene` gives the same file
+/// back. A misspelt key, a value of the wrong type and a value out of range are refused with
+/// the key's path; the shipped study files are valid scenes.
+#[test]
+fn scene_files_round_trip_and_bad_ones_name_the_key() {
+    let dir = tmp("scene");
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = bin()
+        .args([
+            "run",
+            "--scene",
+            "brazilian",
+            "--sh",
+            "0.2",
+            "--diameter",
+            "3e-3",
+        ])
+        .args([
+            "--set",
+            "material.flat_joint.tensile_strength=2e6",
+            "--print-scene",
+        ])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let file = dir.join("b.toml");
+    std::fs::write(&file, &out.stdout).unwrap();
+    let again = bin()
+        .arg("run")
+        .arg(&file)
+        .arg("--print-scene")
+        .output()
+        .unwrap();
+    assert_eq!(
+        String::from_utf8_lossy(&again.stdout),
+        String::from_utf8_lossy(&out.stdout)
+    );
+    let params = bin()
+        .arg("run")
+        .arg(&file)
+        .arg("--print-params")
+        .output()
+        .unwrap();
+    let params: serde_json::Value = serde_json::from_slice(&params.stdout).unwrap();
+    assert_eq!(params["material"]["flat_joint"]["tensile_strength"], 2e6);
+    let run = dir.join("run");
+    let st = bin()
+        .arg("run")
+        .arg(&file)
+        .args(["--quiet", "--out"])
+        .arg(&run)
+        .env("HBSFRAC_CACHE_DIR", dir.join("cache"))
+        .status()
+        .unwrap();
+    assert!(st.success());
+    assert_eq!(summary(&run)["params"], params);
+
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    for (bad, key) in [
+        (
+            text.replace("hydrate_saturation = 0.2", "hydrate_saturaton = 0.2"),
+            "sample.hydrate_saturaton",
+        ),
+        (
+            text.replace("hydrate_saturation = 0.2", "hydrate_saturation = \"lots\""),
+            "sample.hydrate_saturation",
+        ),
+        (
+            text.replace("hydrate_saturation = 0.2", "hydrate_saturation = 2.0"),
+            "sample.hydrate_saturation",
+        ),
+    ] {
+        let f = dir.join("bad.toml");
+        std::fs::write(&f, bad).unwrap();
+        let o = bin().arg("run").arg(&f).output().unwrap();
+        assert!(!o.status.success());
+        let msg = String::from_utf8_lossy(&o.stderr);
+        assert!(msg.contains(key), "{msg}");
+    }
+    let e = bin().arg("run").arg(dir.join("bad.toml")).output().unwrap();
+    assert!(String::from_utf8_lossy(&e.stderr).contains("7.5e-1"));
+
+    let studies = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("studies");
+    let mut n = 0;
+    for sub in ["saturation", "stress", "rate"] {
+        for f in std::fs::read_dir(studies.join(sub)).unwrap() {
+            let f = f.unwrap().path();
+            let o = bin()
+                .arg("run")
+                .arg(&f)
+                .arg("--print-scene")
+                .output()
+                .unwrap();
+            assert!(o.status.success(), "{}", f.display());
+            assert_eq!(o.stdout, std::fs::read(&f).unwrap(), "{}", f.display());
+            n += 1;
+        }
+    }
+    assert_eq!(n, 12);
+}

@@ -156,7 +156,8 @@ struct ParamArgs {
     /// Biaxial end strain.
     #[arg(long)]
     max_strain: Option<f64>,
-    /// A JSON file of parameters (any subset of the full set; unknown keys are refused).
+    /// A scene file, TOML or JSON (any subset of the full set; unknown keys are refused);
+    /// the same as `run FILE`.
     #[arg(long)]
     params: Option<PathBuf>,
     /// Set any parameter by its path, e.g. --set material.flat_joint.tensile_strength=3e6
@@ -170,6 +171,9 @@ struct ParamArgs {
 #[derive(Args)]
 #[command(allow_negative_numbers = true)]
 struct RunArgs {
+    /// A scene file (TOML, or JSON): every parameter of a run, as `--print-scene` writes it;
+    /// flags on the command line override it.
+    scene_file: Option<PathBuf>,
     #[command(flatten)]
     p: ParamArgs,
     /// Output directory.
@@ -181,6 +185,10 @@ struct RunArgs {
     /// Print the resolved parameters as JSON and exit.
     #[arg(long)]
     print_params: bool,
+    /// Print the full resolved scene (every parameter, defaults included) as a TOML scene
+    /// file and exit; `hbsfrac run FILE` repeats the run exactly.
+    #[arg(long)]
+    print_scene: bool,
     /// Write a checkpoint (the whole simulation state) every this much scene time (s;
     /// injection time in hf); `hbsfrac resume` continues from it.
     #[arg(long, value_name = "SECONDS")]
@@ -308,14 +316,7 @@ fn parse_schedule(spec: &str) -> Result<Vec<(f64, f64)>, Error> {
 
 fn resolve(a: &ParamArgs) -> Result<Params, Error> {
     let mut p = match &a.params {
-        Some(f) => {
-            let text =
-                std::fs::read_to_string(f).map_err(|e| Error::io(f.display().to_string(), e))?;
-            serde_json::from_str::<Params>(&text).map_err(|e| Error::Data {
-                path: f.display().to_string(),
-                what: e.to_string(),
-            })?
-        }
+        Some(f) => Params::from_file(f)?,
         None => Params::default(),
     };
     if let Some(s) = &a.scene {
@@ -544,10 +545,24 @@ fn print_table(s: &Summary) {
     println!("wall time             {:.1} s", s.wall_time_s);
 }
 
-fn cmd_run(a: RunArgs) -> Result<(), Error> {
+fn cmd_run(mut a: RunArgs) -> Result<(), Error> {
+    if let Some(f) = a.scene_file.take() {
+        if a.p.params.is_some() {
+            return Err(Error::param(
+                "--params",
+                a.p.params.as_ref().unwrap().display(),
+                "give the scene file either as `run FILE` or with --params, not both",
+            ));
+        }
+        a.p.params = Some(f);
+    }
     let p = resolve(&a.p)?;
     if a.print_params {
         println!("{}", serde_json::to_string_pretty(&p).unwrap());
+        return Ok(());
+    }
+    if a.print_scene {
+        print!("{}", p.to_toml());
         return Ok(());
     }
     let (sim, s) = match a.checkpoint_every {
@@ -939,8 +954,10 @@ fn main() -> ExitCode {
         None => cmd_run(RunArgs {
             p: ParamArgs::default(),
             out: PathBuf::from("out"),
+            scene_file: None,
             quiet: false,
             print_params: false,
+            print_scene: false,
             checkpoint_every: None,
             checkpoint: None,
         }),
