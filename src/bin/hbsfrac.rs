@@ -547,10 +547,10 @@ fn print_table(s: &Summary) {
 
 fn cmd_run(mut a: RunArgs) -> Result<(), Error> {
     if let Some(f) = a.scene_file.take() {
-        if a.p.params.is_some() {
+        if let Some(other) = &a.p.params {
             return Err(Error::param(
                 "--params",
-                a.p.params.as_ref().unwrap().display(),
+                other.display(),
                 "give the scene file either as `run FILE` or with --params, not both",
             ));
         }
