@@ -103,6 +103,7 @@ pub fn write_outputs(dir: &Path, sim: &Simulation, summary: &Summary) -> Result<
             write(&dir.join("particles.vtk"), &vtk_particles(sim))?;
             crate::plot::pressure_ae(&dir.join("pressure_ae.png"), h)?;
             crate::plot::crack_map(&dir.join("crack_map.png"), sim)?;
+            crate::plot::force_chains(&dir.join("force_chains.png"), sim, h)?;
             return write(&dir.join("cracks.vtk"), &vtk_cracks(sim));
         }
     }

@@ -88,6 +88,147 @@ pub fn pressure_ae(path: &Path, h: &Hf) -> Result<()> {
             BLUE.stroke_width(2),
         ))
         .map_err(|e| err(path, e))?;
+    // breakdown: a vertical line at the time of Pb, labelled
+    if let (Some(tb), Some(pb)) = (h.breakdown_time, h.breakdown_pressure) {
+        let red = RGBColor(200, 0, 0);
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![(tb * 1e3, pmin), (tb * 1e3, pmax * 1.05)],
+                red.stroke_width(2),
+            )))
+            .map_err(|e| err(path, e))?;
+        chart
+            .draw_series(std::iter::once(Text::new(
+                format!(
+                    "| breakdown at {:.3} ms, Pb = {:.3} MPa",
+                    tb * 1e3,
+                    pb / 1e6
+                ),
+                (t_end * 0.02e3, pmax * 1.03),
+                ("sans-serif", 16).into_font().color(&red),
+            )))
+            .map_err(|e| err(path, e))?;
+    }
+    root.present().map_err(|e| err(path, e))
+}
+
+/// Colour of a value in [0, 1] on a blue-white-red scale.
+fn diverging(v: f64) -> RGBColor {
+    let v = v.clamp(0.0, 1.0);
+    let lerp = |a: f64, b: f64, t: f64| (a + (b - a) * t) as u8;
+    if v < 0.5 {
+        let t = v / 0.5;
+        RGBColor(lerp(40.0, 255.0, t), lerp(80.0, 255.0, t), 255)
+    } else {
+        let t = (v - 0.5) / 0.5;
+        RGBColor(255, lerp(255.0, 30.0, t), lerp(255.0, 30.0, t))
+    }
+}
+
+/// Force chains and the pore-pressure field at the current state of an hf run: every pore
+/// domain filled by its pressure (blue 0 to red at the largest; drained domains pale grey),
+/// every contact a black line between the centres with a width proportional to its force,
+/// and the fluid-pressure force on each particle as a green arrow.
+pub fn force_chains(path: &Path, sim: &Simulation, h: &Hf) -> Result<()> {
+    register();
+    let w = &sim.world;
+    let (x0, x1) = (w.walls[0].pos, w.walls[1].pos);
+    let (y0, y1) = (w.walls[2].pos, w.walls[3].pos);
+    let px = 1000u32;
+    let scale = (px as f64 - 100.0) / (x1 - x0);
+    let py = ((y1 - y0) * scale) as u32 + 110;
+    let root = BitMapBackend::new(path, (px, py)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(path, e))?;
+    let f = &h.fluid;
+    let pmax = f
+        .dom
+        .pressure
+        .iter()
+        .zip(&f.dom.drained)
+        .filter(|(_, d)| !**d)
+        .map(|(p, _)| *p)
+        .fold(0.0f64, f64::max)
+        .max(1.0);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            format!(
+                "Force chains and pore pressure, t = {:.3} ms (red = {:.3} MPa)",
+                h.time(w) * 1e3,
+                pmax / 1e6
+            ),
+            ("sans-serif", 20),
+        )
+        .margin(10)
+        .x_label_area_size(35)
+        .y_label_area_size(45)
+        .build_cartesian_2d(x0 * 1e3..x1 * 1e3, y0 * 1e3..y1 * 1e3)
+        .map_err(|e| err(path, e))?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc("x (mm)")
+        .y_desc("y (mm)")
+        .label_style(("sans-serif", 14))
+        .draw()
+        .map_err(|e| err(path, e))?;
+    for d in 0..f.topo.domains() {
+        let pts: Vec<(f64, f64)> = f
+            .topo
+            .entries_of(d)
+            .iter()
+            .map(|e| {
+                let p = e.v.pos(w);
+                (p.x * 1e3, p.y * 1e3)
+            })
+            .collect();
+        let col = if f.dom.drained[d] {
+            RGBColor(235, 235, 235)
+        } else {
+            diverging(0.5 + 0.5 * f.dom.pressure[d] / pmax)
+        };
+        chart
+            .draw_series(std::iter::once(Polygon::new(pts, col.filled())))
+            .map_err(|e| err(path, e))?;
+    }
+    let fmax = w
+        .contacts
+        .iter()
+        .map(|c| c.force_j.norm())
+        .fold(0.0f64, f64::max)
+        .max(1e-30);
+    for c in &w.contacts {
+        let fc = c.force_j.norm();
+        if fc <= 0.0 {
+            continue;
+        }
+        let (a, b) = (w.p.pos[c.i as usize], w.p.pos[c.j as usize]);
+        let width = (1.0 + 5.0 * fc / fmax) as u32;
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![(a.x * 1e3, a.y * 1e3), (b.x * 1e3, b.y * 1e3)],
+                BLACK.mix(0.8).stroke_width(width),
+            )))
+            .map_err(|e| err(path, e))?;
+    }
+    // the fluid-pressure force on each particle (the external load the fluid stage set)
+    let ext = &w.p.ext_force;
+    let emax = ext.iter().map(|e| e.norm()).fold(0.0f64, f64::max);
+    if emax > 0.0 {
+        let len = 0.6 * w.p.radius.iter().cloned().fold(0.0f64, f64::max) / emax;
+        for (i, e) in ext.iter().enumerate() {
+            if e.norm() < 0.05 * emax {
+                continue;
+            }
+            let a = w.p.pos[i];
+            let b = a + *e * len;
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    vec![(a.x * 1e3, a.y * 1e3), (b.x * 1e3, b.y * 1e3)],
+                    RGBColor(0, 150, 0).stroke_width(2),
+                )))
+                .map_err(|e| err(path, e))?;
+        }
+    }
     root.present().map_err(|e| err(path, e))
 }
 

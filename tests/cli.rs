@@ -317,6 +317,11 @@ fn checkpoint_resume_is_bitwise_and_bad_checkpoints_are_refused() {
         .unwrap();
     assert!(st.success());
     let a = summary(&straight);
+    // the pictures of an hf run
+    for png in ["pressure_ae.png", "crack_map.png", "force_chains.png"] {
+        let b = std::fs::read(straight.join(png)).unwrap();
+        assert!(b.starts_with(b"\x89PNG") && b.len() > 10_000, "{png}");
+    }
 
     let cut = tmp("cut");
     let ck = cut.join("checkpoint.bin");
