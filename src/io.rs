@@ -104,6 +104,7 @@ pub fn write_outputs(dir: &Path, sim: &Simulation, summary: &Summary) -> Result<
             crate::plot::pressure_ae(&dir.join("pressure_ae.png"), h)?;
             crate::plot::crack_map(&dir.join("crack_map.png"), sim)?;
             crate::plot::force_chains(&dir.join("force_chains.png"), sim, h)?;
+            write(&dir.join("force_chains.vtk"), &vtk_force_chains(sim))?;
             return write(&dir.join("cracks.vtk"), &vtk_cracks(sim));
         }
     }
@@ -234,4 +235,65 @@ pub fn vtk_network(sim: &Simulation, h: &crate::scenes::Hf) -> String {
         f.dom.drained.iter().map(|&b| b as i32),
     );
     s
+}
+
+/// Legacy-VTK lines of the contact-force chains: one line per contact carrying force, between
+/// the particle centres, with the force magnitude (N per metre) and whether it is bonded as
+/// cell data; and the fluid-pressure force on each particle as point vectors.
+pub fn vtk_force_chains(sim: &Simulation) -> String {
+    let w = &sim.world;
+    let n = w.p.len();
+    let mut s =
+        String::from("# vtk DataFile Version 3.0\nhbsfrac force chains\nASCII\nDATASET POLYDATA\n");
+    let _ = writeln!(s, "POINTS {n} double");
+    for x in &w.p.pos {
+        let _ = writeln!(s, "{:e} {:e} 0", x.x, x.y);
+    }
+    let lines: Vec<&crate::model::Contact> = w
+        .contacts
+        .iter()
+        .filter(|c| c.force_j.norm() > 0.0)
+        .collect();
+    let _ = writeln!(s, "LINES {} {}", lines.len(), 3 * lines.len());
+    for c in &lines {
+        let _ = writeln!(s, "2 {} {}", c.i, c.j);
+    }
+    let _ = writeln!(s, "CELL_DATA {}", lines.len());
+    vtk_scalars(
+        &mut s,
+        "force_n_per_m",
+        "double",
+        lines.iter().map(|c| format!("{:e}", c.force_j.norm())),
+    );
+    vtk_scalars(
+        &mut s,
+        "bonded",
+        "int",
+        lines.iter().map(|c| c.is_bonded() as i32),
+    );
+    let _ = writeln!(s, "POINT_DATA {n}\nVECTORS fluid_force_n_per_m double");
+    for i in 0..n {
+        let f = w.p.ext_force.get(i).copied().unwrap_or_default();
+        let _ = writeln!(s, "{:e} {:e} 0", f.x, f.y);
+    }
+    s
+}
+
+/// The force-chain picture (PNG), its VTK and the pore network's pressures (VTK) of the
+/// current state of an hf run: `force_chains_{tag}.png`, `force_chains_{tag}.vtk` and
+/// `network_{tag}.vtk` in `dir` (pictures at chosen times and at breakdown).
+pub fn write_force_chains(dir: &Path, sim: &Simulation, tag: &str) -> Result<()> {
+    if let crate::scenes::SceneState::Hf(h) = &sim.scene {
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir.display().to_string(), e))?;
+        crate::plot::force_chains(&dir.join(format!("force_chains_{tag}.png")), sim, h)?;
+        write(
+            &dir.join(format!("force_chains_{tag}.vtk")),
+            &vtk_force_chains(sim),
+        )?;
+        write(
+            &dir.join(format!("network_{tag}.vtk")),
+            &vtk_network(sim, h),
+        )?;
+    }
+    Ok(())
 }

@@ -145,6 +145,27 @@ pub struct Snapshot {
     pub debris: usize,
 }
 
+/// Watches a run driven by [`Simulation::run_observed`] (checkpoints, pictures).
+pub trait Observer {
+    /// The scene time the next chunk of cycles stops at (infinity: none).
+    fn next_stop(&self) -> f64;
+    /// Called after every chunk, the last one included.
+    fn after_chunk(&mut self, sim: &Simulation) -> Result<()>;
+}
+
+/// Whether a periodic event at `*next` (scene time) is due after this chunk of an unfinished
+/// run; if so move `*next` past now by `every` and return it.
+pub fn due(sim: &Simulation, next: &mut f64, every: f64) -> Option<f64> {
+    let now = sim.scene_time() + 0.5 * sim.world.dt;
+    if sim.scene.finished() || now < *next {
+        return None;
+    }
+    while *next <= now {
+        *next += every;
+    }
+    Some(*next)
+}
+
 /// Cycles between two health checks of the state.
 pub const HEALTH_INTERVAL: u64 = 500;
 
@@ -476,24 +497,48 @@ impl Simulation {
     pub fn run_checkpointed(
         &mut self,
         checkpoints: Option<(f64, f64)>,
-        mut progress: impl FnMut(f64),
+        progress: impl FnMut(f64),
         mut save: impl FnMut(&Simulation, f64) -> Result<()>,
     ) -> Result<Summary> {
-        let mut next = checkpoints.map(|c| c.1);
+        struct Ck<'a> {
+            c: Option<(f64, f64)>,
+            save: &'a mut dyn FnMut(&Simulation, f64) -> Result<()>,
+        }
+        impl Observer for Ck<'_> {
+            fn next_stop(&self) -> f64 {
+                self.c.map_or(f64::INFINITY, |c| c.1)
+            }
+            fn after_chunk(&mut self, sim: &Simulation) -> Result<()> {
+                if let Some((every, next)) = &mut self.c {
+                    if let Some(n) = due(sim, next, *every) {
+                        (self.save)(sim, n)?;
+                    }
+                }
+                Ok(())
+            }
+        }
+        self.run_observed(
+            &mut Ck {
+                c: checkpoints,
+                save: &mut save,
+            },
+            progress,
+        )
+    }
+
+    /// Run to the scene's end rule in chunks that stop at `obs.next_stop()` (scene time),
+    /// calling `obs.after_chunk` after each.
+    pub fn run_observed(
+        &mut self,
+        obs: &mut dyn Observer,
+        mut progress: impl FnMut(f64),
+    ) -> Result<Summary> {
         loop {
-            let until = next.unwrap_or(f64::INFINITY);
-            let done = self.advance_until(500, until)?;
+            let done = self.advance_until(500, obs.next_stop())?;
             progress(self.scene.progress(&self.world));
+            obs.after_chunk(self)?;
             if done {
                 break;
-            }
-            if let (Some((every, _)), Some(n)) = (checkpoints, next.as_mut()) {
-                if self.scene_time() + 0.5 * self.world.dt >= *n {
-                    while *n <= self.scene_time() + 0.5 * self.world.dt {
-                        *n += every;
-                    }
-                    save(self, *n)?;
-                }
             }
         }
         progress(1.0);

@@ -310,7 +310,7 @@ fn checkpoint_resume_is_bitwise_and_bad_checkpoints_are_refused() {
     let straight = tmp("straight");
     let st = bin()
         .args(args)
-        .arg("--out")
+        .args(["--pictures-at", "5e-4,1e-3", "--out"])
         .arg(&straight)
         .env("HBSFRAC_CACHE_DIR", &cache)
         .status()
@@ -318,9 +318,24 @@ fn checkpoint_resume_is_bitwise_and_bad_checkpoints_are_refused() {
     assert!(st.success());
     let a = summary(&straight);
     // the pictures of an hf run
-    for png in ["pressure_ae.png", "crack_map.png", "force_chains.png"] {
+    // the pictures of an hf run (at the end and at the chosen times; they do not change the
+    // run, whose state hash the resumed run below must reproduce)
+    for png in [
+        "pressure_ae.png",
+        "crack_map.png",
+        "force_chains.png",
+        "force_chains_t0.5ms.png",
+        "force_chains_t1ms.png",
+    ] {
         let b = std::fs::read(straight.join(png)).unwrap();
         assert!(b.starts_with(b"\x89PNG") && b.len() > 10_000, "{png}");
+    }
+    let vtk = std::fs::read_to_string(straight.join("force_chains_t1ms.vtk")).unwrap();
+    assert!(vtk.contains("LINES") && vtk.contains("force_n_per_m"));
+    let net = std::fs::read_to_string(straight.join("network_t1ms.vtk")).unwrap();
+    assert!(net.contains("POLYGONS") && net.contains("pressure_pa"));
+    if a["breakdown"] == true {
+        assert!(straight.join("force_chains_breakdown.png").exists());
     }
 
     let cut = tmp("cut");

@@ -196,6 +196,62 @@ struct RunArgs {
     /// Checkpoint file (default OUT/checkpoint.bin), replaced atomically at each checkpoint.
     #[arg(long)]
     checkpoint: Option<PathBuf>,
+    /// hf: also draw the force chains and pressure field (PNG and VTK,
+    /// OUT/force_chains_t<ms>ms.*) at these scene times (s, comma-separated); the state at
+    /// breakdown is always drawn (OUT/force_chains_breakdown.*).
+    #[arg(long, value_delimiter = ',', value_name = "T1,T2,...")]
+    pictures_at: Vec<f64>,
+}
+
+/// Checkpoints and pictures during a run.
+struct Watch {
+    checkpoint: Option<(f64, f64, PathBuf)>,
+    pictures: Vec<f64>,
+    next_picture: usize,
+    breakdown_drawn: bool,
+    out: PathBuf,
+}
+
+impl hbsfrac::simulation::Observer for Watch {
+    fn next_stop(&self) -> f64 {
+        let c = self.checkpoint.as_ref().map_or(f64::INFINITY, |c| c.1);
+        let p = self
+            .pictures
+            .get(self.next_picture)
+            .copied()
+            .unwrap_or(f64::INFINITY);
+        c.min(p)
+    }
+    fn after_chunk(&mut self, sim: &Simulation) -> Result<(), Error> {
+        let now = sim.scene_time() + 0.5 * sim.world.dt;
+        if let hbsfrac::scenes::SceneState::Hf(h) = &sim.scene {
+            if h.breakdown && !self.breakdown_drawn {
+                hbsfrac::io::write_force_chains(&self.out, sim, "breakdown")?;
+                self.breakdown_drawn = true;
+            }
+        }
+        while let Some(&t) = self.pictures.get(self.next_picture) {
+            if t > now {
+                break;
+            }
+            hbsfrac::io::write_force_chains(&self.out, sim, &format!("t{}ms", t * 1e3))?;
+            self.next_picture += 1;
+        }
+        if let Some((every, next, path)) = &mut self.checkpoint {
+            if let Some(n) = hbsfrac::simulation::due(sim, next, *every) {
+                hbsfrac::checkpoint::write(
+                    path,
+                    &hbsfrac::checkpoint::Checkpoint {
+                        snapshot: sim.snapshot(),
+                        every: *every,
+                        next: n,
+                        out: self.out.clone(),
+                    },
+                )?;
+            }
+        }
+        Ok(())
+    }
 }
 
 #[derive(Args)]
@@ -419,32 +475,15 @@ fn run_one(p: Params, o: &RunOptions, quiet: bool) -> Result<(Simulation, Summar
     Ok((sim, summary))
 }
 
-/// Run `sim` to its end, writing a checkpoint to `path` every `every` of scene time.
-fn run_with_checkpoints(
+/// Run `sim` to its end, watched by `w` (checkpoints, pictures).
+fn run_watched(
     mut sim: Simulation,
-    every: f64,
-    next: f64,
-    path: &std::path::Path,
-    out: &std::path::Path,
+    w: &mut Watch,
     quiet: bool,
 ) -> Result<(Simulation, Summary), Error> {
     let bar = progress_bar(quiet, &sim.params);
     bar.set_message(format!("{}: loading", sim.params.scene.name()));
-    let summary = sim.run_checkpointed(
-        Some((every, next)),
-        |f| bar.set_position((f * 1000.0) as u64),
-        |s, next| {
-            hbsfrac::checkpoint::write(
-                path,
-                &hbsfrac::checkpoint::Checkpoint {
-                    snapshot: s.snapshot(),
-                    every,
-                    next,
-                    out: out.to_path_buf(),
-                },
-            )
-        },
-    )?;
+    let summary = sim.run_observed(w, |f| bar.set_position((f * 1000.0) as u64))?;
     bar.finish_and_clear();
     Ok((sim, summary))
 }
@@ -565,8 +604,8 @@ fn cmd_run(mut a: RunArgs) -> Result<(), Error> {
         print!("{}", p.to_toml());
         return Ok(());
     }
-    let (sim, s) = match a.checkpoint_every {
-        None => run_one(p, &opts(&a.p), a.quiet)?,
+    let checkpoint = match a.checkpoint_every {
+        None => None,
         Some(every) => {
             if !(every.is_finite() && every > 0.0) {
                 return Err(Error::param(
@@ -579,10 +618,31 @@ fn cmd_run(mut a: RunArgs) -> Result<(), Error> {
                 .checkpoint
                 .clone()
                 .unwrap_or_else(|| a.out.join("checkpoint.bin"));
-            let sim = Simulation::with_options(p, &opts(&a.p))?;
-            let next = sim.scene_time() + every;
-            run_with_checkpoints(sim, every, next, &path, &a.out, a.quiet)?
+            Some((every, path))
         }
+    };
+    let mut pictures = a.pictures_at.clone();
+    if let Some(t) = pictures.iter().find(|t| !(t.is_finite() && **t >= 0.0)) {
+        return Err(Error::param(
+            "--pictures-at",
+            t,
+            "must be non-negative scene times in seconds",
+        ));
+    }
+    pictures.sort_by(f64::total_cmp);
+    let (sim, s) = if checkpoint.is_none() && pictures.is_empty() {
+        run_one(p, &opts(&a.p), a.quiet)?
+    } else {
+        let sim = Simulation::with_options(p, &opts(&a.p))?;
+        let t = sim.scene_time();
+        let mut w = Watch {
+            checkpoint: checkpoint.map(|(every, path)| (every, t + every, path)),
+            pictures,
+            next_picture: 0,
+            breakdown_drawn: false,
+            out: a.out.clone(),
+        };
+        run_watched(sim, &mut w, a.quiet)?
     };
     finish(&a.out, &sim, &s, a.quiet)
 }
@@ -599,7 +659,15 @@ fn cmd_resume(a: ResumeArgs) -> Result<(), Error> {
             sim.world.steps
         );
     }
-    let (sim, s) = run_with_checkpoints(sim, c.every, c.next, &a.checkpoint, &out, a.quiet)?;
+    let breakdown_drawn = matches!(&sim.scene, hbsfrac::scenes::SceneState::Hf(h) if h.breakdown);
+    let mut w = Watch {
+        checkpoint: Some((c.every, c.next, a.checkpoint.clone())),
+        pictures: Vec::new(),
+        next_picture: 0,
+        breakdown_drawn,
+        out: out.clone(),
+    };
+    let (sim, s) = run_watched(sim, &mut w, a.quiet)?;
     finish(&out, &sim, &s, a.quiet)
 }
 
@@ -960,6 +1028,7 @@ fn main() -> ExitCode {
             print_scene: false,
             checkpoint_every: None,
             checkpoint: None,
+            pictures_at: Vec::new(),
         }),
         Some(Cmd::Run(a)) => cmd_run(a),
         Some(Cmd::Calibrate(a)) => cmd_calibrate(a),
