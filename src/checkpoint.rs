@@ -7,7 +7,6 @@ use crate::error::{Error, Result};
 use crate::simulation::{bincode_options, Snapshot, SNAPSHOT_FORMAT};
 use bincode::Options as _;
 use serde::{Deserialize, Serialize};
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 const MAGIC: &str = "hbsfrac checkpoint";
@@ -37,7 +36,7 @@ fn data(path: &Path, what: impl Into<String>) -> Error {
     }
 }
 
-/// Write atomically: `path.tmp`, fsync, rename.
+/// Write atomically ([`crate::io::write_atomic`]).
 pub fn write(path: &Path, c: &Checkpoint) -> Result<()> {
     let o = bincode_options(u64::MAX);
     let header = Header {
@@ -50,18 +49,7 @@ pub fn write(path: &Path, c: &Checkpoint) -> Result<()> {
         .map_err(|e| data(path, e.to_string()))?;
     o.serialize_into(&mut bytes, c)
         .map_err(|e| data(path, e.to_string()))?;
-    if let Some(d) = path.parent() {
-        if !d.as_os_str().is_empty() {
-            std::fs::create_dir_all(d).map_err(|e| Error::io(d.display().to_string(), e))?;
-        }
-    }
-    let tmp = path.with_extension(format!("tmp{}", std::process::id()));
-    let io = |e| Error::io(tmp.display().to_string(), e);
-    let mut f = std::fs::File::create(&tmp).map_err(io)?;
-    f.write_all(&bytes).map_err(io)?;
-    f.sync_all().map_err(io)?;
-    drop(f);
-    std::fs::rename(&tmp, path).map_err(|e| Error::io(path.display().to_string(), e))
+    crate::io::write_atomic(path, &bytes)
 }
 
 /// Read and check a checkpoint.

@@ -7,9 +7,25 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 fn write(path: &Path, text: &str) -> Result<()> {
-    // write, then rename: a reader never sees a partial file
-    let tmp = path.with_extension("partial");
-    std::fs::write(&tmp, text).map_err(|e| Error::io(tmp.display().to_string(), e))?;
+    write_atomic(path, text.as_bytes())
+}
+
+/// Write `bytes` to `path` so that a reader never sees a partial file and a good file is never
+/// replaced by a partial one: the parent directory is created, the bytes go to a temporary
+/// name unique to this process, are synced, and the file is renamed over `path`.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    use std::io::Write as _;
+    if let Some(d) = path.parent() {
+        if !d.as_os_str().is_empty() {
+            std::fs::create_dir_all(d).map_err(|e| Error::io(d.display().to_string(), e))?;
+        }
+    }
+    let tmp = path.with_extension(format!("tmp{}", std::process::id()));
+    let io = |e| Error::io(tmp.display().to_string(), e);
+    let mut f = std::fs::File::create(&tmp).map_err(io)?;
+    f.write_all(bytes).map_err(io)?;
+    f.sync_all().map_err(io)?;
+    drop(f);
     std::fs::rename(&tmp, path).map_err(|e| Error::io(path.display().to_string(), e))
 }
 

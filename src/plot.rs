@@ -132,8 +132,7 @@ fn diverging(v: f64) -> RGBColor {
 pub fn force_chains(path: &Path, sim: &Simulation, h: &Hf) -> Result<()> {
     register();
     let w = &sim.world;
-    let (x0, x1) = (w.walls[0].pos, w.walls[1].pos);
-    let (y0, y1) = (w.walls[2].pos, w.walls[3].pos);
+    let (x0, x1, y0, y1) = wall_box(w);
     let px = 1000u32;
     let scale = (px as f64 - 100.0) / (x1 - x0);
     let py = ((y1 - y0) * scale) as u32 + 110;
@@ -163,14 +162,7 @@ pub fn force_chains(path: &Path, sim: &Simulation, h: &Hf) -> Result<()> {
         .y_label_area_size(45)
         .build_cartesian_2d(x0 * 1e3..x1 * 1e3, y0 * 1e3..y1 * 1e3)
         .map_err(|e| err(path, e))?;
-    chart
-        .configure_mesh()
-        .disable_mesh()
-        .x_desc("x (mm)")
-        .y_desc("y (mm)")
-        .label_style(("sans-serif", 14))
-        .draw()
-        .map_err(|e| err(path, e))?;
+    map_axes(&mut chart, path)?;
     for d in 0..f.topo.domains() {
         let pts: Vec<(f64, f64)> = f
             .topo
@@ -232,6 +224,35 @@ pub fn force_chains(path: &Path, sim: &Simulation, h: &Hf) -> Result<()> {
     root.present().map_err(|e| err(path, e))
 }
 
+/// The box the walls enclose, (x0, x1, y0, y1) in metres.
+fn wall_box(w: &crate::engine::World) -> (f64, f64, f64, f64) {
+    (
+        w.walls[0].pos,
+        w.walls[1].pos,
+        w.walls[2].pos,
+        w.walls[3].pos,
+    )
+}
+
+/// The x and y axes in mm, without a mesh, of a map of the sample.
+fn map_axes<DB: DrawingBackend>(
+    chart: &mut ChartContext<
+        '_,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    path: &Path,
+) -> Result<()> {
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc("x (mm)")
+        .y_desc("y (mm)")
+        .label_style(("sans-serif", 14))
+        .draw()
+        .map_err(|e| err(path, e))
+}
+
 fn crack_colour(mode: CrackMode, t: ContactType) -> RGBColor {
     match (mode, t) {
         (CrackMode::Tensile, ContactType::SS) => RGBColor(220, 20, 20),
@@ -248,8 +269,7 @@ fn crack_colour(mode: CrackMode, t: ContactType) -> RGBColor {
 pub fn crack_map(path: &Path, sim: &Simulation) -> Result<()> {
     register();
     let w = &sim.world;
-    let (x0, x1) = (w.walls[0].pos, w.walls[1].pos);
-    let (y0, y1) = (w.walls[2].pos, w.walls[3].pos);
+    let (x0, x1, y0, y1) = wall_box(w);
     let px = 900u32;
     let plot_w = px as f64 - 100.0;
     let scale = plot_w / (x1 - x0);
@@ -263,14 +283,7 @@ pub fn crack_map(path: &Path, sim: &Simulation) -> Result<()> {
         .y_label_area_size(50)
         .build_cartesian_2d(x0 * 1e3..x1 * 1e3, y0 * 1e3..y1 * 1e3)
         .map_err(|e| err(path, e))?;
-    chart
-        .configure_mesh()
-        .disable_mesh()
-        .x_desc("x (mm)")
-        .y_desc("y (mm)")
-        .label_style(("sans-serif", 14))
-        .draw()
-        .map_err(|e| err(path, e))?;
+    map_axes(&mut chart, path)?;
     let area_w = chart.plotting_area().dim_in_pixel().0 as f64;
     let s = area_w / ((x1 - x0) * 1e3);
     chart

@@ -206,20 +206,25 @@ impl Snapshot {
     }
 }
 
+/// A simulation: its whole state (a [`Snapshot`], whose fields it derefs to: `sim.world`,
+/// `sim.scene`, ...) and its own thread pool.
 pub struct Simulation {
-    pub params: Params,
-    pub world: World,
-    pub scene: SceneState,
-    pub sample: SampleInfo,
-    pub monitor: CrackMonitor,
-    pub prep_monitor: CrackMonitor,
+    state: Snapshot,
     pool: Pool,
     threads: usize,
-    wall_time: f64,
-    setup_time: f64,
-    steps_at_start: u64,
-    region: (Vec2, Vec2),
-    debris: usize,
+}
+
+impl std::ops::Deref for Simulation {
+    type Target = Snapshot;
+    fn deref(&self) -> &Snapshot {
+        &self.state
+    }
+}
+
+impl std::ops::DerefMut for Simulation {
+    fn deref_mut(&mut self) -> &mut Snapshot {
+        &mut self.state
+    }
 }
 
 /// A simulation's own worker threads. Dropping it joins them, so when a simulation (an FMU
@@ -354,53 +359,33 @@ impl Simulation {
         let (y0, y1) = world.extent(true);
         let steps_at_start = world.steps;
         Ok(Simulation {
-            params,
-            world,
-            scene,
-            sample: info,
-            monitor: CrackMonitor::default(),
-            prep_monitor: prep,
+            state: Snapshot {
+                params,
+                world,
+                scene,
+                sample: info,
+                monitor: CrackMonitor::default(),
+                prep_monitor: prep,
+                wall_time: t0.elapsed().as_secs_f64(),
+                setup_time: t0.elapsed().as_secs_f64(),
+                steps_at_start,
+                region: (Vec2::new(x0, y0), Vec2::new(x1, y1)),
+                debris: 0,
+            },
             pool,
             threads,
-            wall_time: t0.elapsed().as_secs_f64(),
-            setup_time: t0.elapsed().as_secs_f64(),
-            steps_at_start,
-            region: (Vec2::new(x0, y0), Vec2::new(x1, y1)),
-            debris: 0,
         })
     }
 
     /// A copy of the whole state (see [`Snapshot`]).
     pub fn snapshot(&self) -> Snapshot {
-        Snapshot {
-            params: self.params.clone(),
-            world: self.world.clone(),
-            scene: self.scene.clone(),
-            sample: self.sample.clone(),
-            monitor: self.monitor.clone(),
-            prep_monitor: self.prep_monitor.clone(),
-            wall_time: self.wall_time,
-            setup_time: self.setup_time,
-            steps_at_start: self.steps_at_start,
-            region: self.region,
-            debris: self.debris,
-        }
+        self.state.clone()
     }
 
     /// Put the simulation back into a snapshot's state. The snapshot must come from a
     /// simulation with the same parameters (the caller checks; the thread pool is kept).
     pub fn restore(&mut self, s: &Snapshot) {
-        self.params = s.params.clone();
-        self.world = s.world.clone();
-        self.scene = s.scene.clone();
-        self.sample = s.sample.clone();
-        self.monitor = s.monitor.clone();
-        self.prep_monitor = s.prep_monitor.clone();
-        self.wall_time = s.wall_time;
-        self.setup_time = s.setup_time;
-        self.steps_at_start = s.steps_at_start;
-        self.region = s.region;
-        self.debris = s.debris;
+        self.state = s.clone();
     }
 
     /// A simulation from a snapshot, with a new thread pool of `params.numerics.threads`.
@@ -410,19 +395,9 @@ impl Simulation {
         let threads = pool.current_num_threads();
         s.world.laws = crate::model::Laws::new(&s.params.material);
         Ok(Simulation {
-            params: s.params,
-            world: s.world,
-            scene: s.scene,
-            sample: s.sample,
-            monitor: s.monitor,
-            prep_monitor: s.prep_monitor,
+            state: s,
             pool,
             threads,
-            wall_time: s.wall_time,
-            setup_time: s.setup_time,
-            steps_at_start: s.steps_at_start,
-            region: s.region,
-            debris: s.debris,
         })
     }
 
@@ -448,23 +423,24 @@ impl Simulation {
         while left > 0 && !done {
             let k = left.min(HEALTH_INTERVAL - self.world.steps % HEALTH_INTERVAL);
             let before = self.world.steps;
-            let Simulation {
-                pool,
+            let Simulation { pool, state, .. } = self;
+            let Snapshot {
                 world,
                 scene,
                 monitor,
                 ..
-            } = self;
+            } = state;
             done = pool.install(|| scene.advance(world, monitor, k, until))?;
             let ran = self.world.steps - before;
             left -= k;
             if ran > 0 && self.world.steps.is_multiple_of(HEALTH_INTERVAL) {
-                self.debris += self
+                let st = &mut self.state;
+                st.debris += st
                     .world
-                    .check_health(self.region.0, self.region.1)
+                    .check_health(st.region.0, st.region.1)
                     .map_err(|what| Error::Unstable {
-                        time: self.world.time,
-                        step: self.world.steps,
+                        time: st.world.time,
+                        step: st.world.steps,
                         what,
                     })?;
             }
@@ -478,7 +454,16 @@ impl Simulation {
 
     /// Run to the scene's end rule, calling `progress` with the fraction done.
     pub fn run(&mut self, progress: impl FnMut(f64)) -> Result<Summary> {
-        self.run_checkpointed(None, progress, |_, _| Ok(()))
+        struct Nothing;
+        impl Observer for Nothing {
+            fn next_stop(&self) -> f64 {
+                f64::INFINITY
+            }
+            fn after_chunk(&mut self, _: &Simulation) -> Result<()> {
+                Ok(())
+            }
+        }
+        self.run_observed(&mut Nothing, progress)
     }
 
     /// Scene time: injection time in the hf scene, simulated time otherwise (s).
@@ -487,43 +472,6 @@ impl Simulation {
             SceneState::Hf(h) => h.time(&self.world),
             _ => self.world.time,
         }
-    }
-
-    /// Run to the scene's end rule; with `checkpoints = Some((every, next))` call `save`
-    /// with the simulation and the following checkpoint time each time the scene time
-    /// reaches `next` (the hf scene stops at the cycle boundary nearest to it; the others at
-    /// the first chunk end past it). Checkpoints do not change the run: where a run is cut
-    /// into calls never changes its numbers.
-    pub fn run_checkpointed(
-        &mut self,
-        checkpoints: Option<(f64, f64)>,
-        progress: impl FnMut(f64),
-        mut save: impl FnMut(&Simulation, f64) -> Result<()>,
-    ) -> Result<Summary> {
-        struct Ck<'a> {
-            c: Option<(f64, f64)>,
-            save: &'a mut dyn FnMut(&Simulation, f64) -> Result<()>,
-        }
-        impl Observer for Ck<'_> {
-            fn next_stop(&self) -> f64 {
-                self.c.map_or(f64::INFINITY, |c| c.1)
-            }
-            fn after_chunk(&mut self, sim: &Simulation) -> Result<()> {
-                if let Some((every, next)) = &mut self.c {
-                    if let Some(n) = due(sim, next, *every) {
-                        (self.save)(sim, n)?;
-                    }
-                }
-                Ok(())
-            }
-        }
-        self.run_observed(
-            &mut Ck {
-                c: checkpoints,
-                save: &mut save,
-            },
-            progress,
-        )
     }
 
     /// Run to the scene's end rule in chunks that stop at `obs.next_stop()` (scene time),

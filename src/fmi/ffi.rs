@@ -111,6 +111,17 @@ unsafe fn cstr(p: *const c_char) -> Option<String> {
     }
 }
 
+/// Write a result through an out pointer (the caller has checked it is not null).
+unsafe fn put<T>(out: *mut T, r: Result<T, Status>) -> Status {
+    match r {
+        Ok(v) => {
+            *out = v;
+            Status::Ok
+        }
+        Err(s) => s,
+    }
+}
+
 fn to_c(s: &str) -> CString {
     CString::new(s.replace('\0', " ")).unwrap_or_default()
 }
@@ -485,13 +496,7 @@ pub unsafe extern "C" fn fmi2GetFMUstate(c: Component, state: *mut FmuStatePtr) 
             return inst.error(F, "FMUstate is a null pointer");
         }
         let existing = (!(*state).is_null()).then_some(*state as *const FmuState);
-        match inst.get_state(existing) {
-            Ok(p) => {
-                *state = p as FmuStatePtr;
-                Status::Ok
-            }
-            Err(s) => s,
-        }
+        put(state, inst.get_state(existing).map(|p| p as FmuStatePtr))
     })
 }
 
@@ -532,13 +537,11 @@ pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
         if state.is_null() || size.is_null() {
             return inst.error(F, "FMUstate or size is a null pointer");
         }
-        match inst.serialize_state(state as *const FmuState) {
-            Ok(b) => {
-                *size = b.len();
-                Status::Ok
-            }
-            Err(s) => s,
-        }
+        put(
+            size,
+            inst.serialize_state(state as *const FmuState)
+                .map(|b| b.len()),
+        )
     })
 }
 
@@ -585,13 +588,11 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
             Err(s) => return s,
         };
         let existing = (!(*state).is_null()).then_some(*state as *const FmuState);
-        match inst.deserialize_state(b, existing) {
-            Ok(p) => {
-                *state = p as FmuStatePtr;
-                Status::Ok
-            }
-            Err(s) => s,
-        }
+        put(
+            state,
+            inst.deserialize_state(b, existing)
+                .map(|p| p as FmuStatePtr),
+        )
     })
 }
 
@@ -701,13 +702,7 @@ pub unsafe extern "C" fn fmi2GetRealStatus(c: Component, kind: c_int, value: *mu
                 format!("status kind {kind} is not a Real status (fmi2LastSuccessfulTime = 2)"),
             );
         }
-        match inst.last_successful_time(F) {
-            Ok(t) => {
-                *value = t;
-                Status::Ok
-            }
-            Err(s) => s,
-        }
+        put(value, inst.last_successful_time(F))
     })
 }
 
@@ -743,13 +738,7 @@ pub unsafe extern "C" fn fmi2GetBooleanStatus(
                 format!("status kind {kind} is not a Boolean status (fmi2Terminated = 3)"),
             );
         }
-        match inst.terminated(F) {
-            Ok(t) => {
-                *value = t as c_int;
-                Status::Ok
-            }
-            Err(s) => s,
-        }
+        put(value, inst.terminated(F).map(|t| t as c_int))
     })
 }
 

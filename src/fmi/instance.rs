@@ -85,6 +85,23 @@ struct Core {
     discarded: bool,
 }
 
+impl Core {
+    /// As after fmi2Instantiate: every variable at its start value.
+    fn initial() -> Self {
+        Core {
+            phase: Instantiated,
+            values: start_values(),
+            derivs: vec![0.0; VARS.len()],
+            start_time: 0.0,
+            stop_time: None,
+            time: 0.0,
+            last_successful: 0.0,
+            terminated: false,
+            discarded: false,
+        }
+    }
+}
+
 /// An FMU state (fmi2FMUstate): the core and the whole simulation.
 #[derive(Clone, Serialize, Deserialize)]
 pub struct FmuState {
@@ -144,17 +161,7 @@ impl Instance {
             logging_on,
             categories: vec![true; model::LOG_CATEGORIES.len()],
             resources,
-            core: Core {
-                phase: Instantiated,
-                values: start_values(),
-                derivs: vec![0.0; VARS.len()],
-                start_time: 0.0,
-                stop_time: None,
-                time: 0.0,
-                last_successful: 0.0,
-                terminated: false,
-                discarded: false,
-            },
+            core: Core::initial(),
             sim: None,
             states: Vec::new(),
         }
@@ -365,7 +372,7 @@ impl Instance {
         }
         self.trace(|| "fmi2Reset".into());
         self.sim = None;
-        self.core = Instance::new("", None, Box::new(|_, _, _| {}), false).core;
+        self.core = Core::initial();
         Status::Ok
     }
 

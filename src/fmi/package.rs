@@ -85,19 +85,13 @@ pub fn build(out: &Path, lib: &Path, ship_sample: bool) -> Result<Packaged> {
         )
         .into_bytes(),
     ));
-    if let Some(d) = out.parent() {
-        if !d.as_os_str().is_empty() {
-            std::fs::create_dir_all(d).map_err(|e| Error::io(d.display().to_string(), e))?;
-        }
-    }
-    let part = out.with_extension(format!("fmu.tmp{}", std::process::id()));
-    let f = std::fs::File::create(&part).map_err(|e| Error::io(part.display().to_string(), e))?;
-    let mut z = zip::ZipWriter::new(f);
+    // the archive is built in memory and written atomically
+    let mut z = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
     let opt = zip::write::SimpleFileOptions::default()
         .compression_method(zip::CompressionMethod::Deflated)
         .unix_permissions(0o644);
     let zerr = |e: zip::result::ZipError| Error::Data {
-        path: part.display().to_string(),
+        path: out.display().to_string(),
         what: e.to_string(),
     };
     for (name, bytes) in &files {
@@ -108,11 +102,11 @@ pub fn build(out: &Path, lib: &Path, ship_sample: bool) -> Result<Packaged> {
         };
         z.start_file(name.as_str(), o).map_err(zerr)?;
         z.write_all(bytes)
-            .map_err(|e| Error::io(part.display().to_string(), e))?;
+            .map_err(|e| Error::io(out.display().to_string(), e))?;
     }
-    z.finish().map_err(zerr)?;
-    std::fs::rename(&part, out).map_err(|e| Error::io(out.display().to_string(), e))?;
-    let bytes = std::fs::metadata(out).map(|m| m.len()).unwrap_or(0);
+    let archive = z.finish().map_err(zerr)?.into_inner();
+    crate::io::write_atomic(out, &archive)?;
+    let bytes = archive.len() as u64;
     Ok(Packaged {
         path: out.to_path_buf(),
         bytes,

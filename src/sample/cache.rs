@@ -122,9 +122,9 @@ pub fn cached(
                 path: key.to_string(),
                 what: e.to_string(),
             })?;
-            if let (Some(d), Some(p)) = (&dir, &path) {
+            if let Some(p) = &path {
                 // a cache that cannot be written is not an error: the run goes on without it
-                let _ = store(d, p, &bytes);
+                let _ = crate::io::write_atomic(p, &bytes);
             }
             let back: Stored = serde_json::from_slice(&bytes).map_err(|e| Error::Data {
                 path: key.to_string(),
@@ -134,17 +134,9 @@ pub fn cached(
         }
     };
     if let Some(e) = export {
-        store(&e.to_path_buf(), &e.join(&name), &bytes)?;
+        crate::io::write_atomic(&e.join(&name), &bytes)?;
     }
     let mut s = stored.sample;
     s.world.restore(Laws::new(&params.material));
     Ok((s, from_file))
-}
-
-fn store(dir: &PathBuf, path: &PathBuf, bytes: &[u8]) -> Result<()> {
-    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir.display().to_string(), e))?;
-    let tmp = path.with_extension(format!("tmp{}", std::process::id()));
-    std::fs::write(&tmp, bytes).map_err(|e| Error::io(tmp.display().to_string(), e))?;
-    std::fs::rename(&tmp, path).map_err(|e| Error::io(path.display().to_string(), e))?;
-    Ok(())
 }
