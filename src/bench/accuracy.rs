@@ -182,6 +182,45 @@ pub fn points() -> Vec<Point> {
             },
         },
         Point {
+            name: "ds_q1",
+            what: "density scaling to the slowest grain's critical step",
+            knobs: Knobs {
+                ds_quantile: 1.0,
+                ..ds
+            },
+        },
+        Point {
+            name: "ds_q1_kf0.1_dt0.95",
+            what: "density scaling to the slowest grain's step, Kf x 0.1, dt safety 0.95",
+            knobs: Knobs {
+                dt_safety: 0.95,
+                ds_quantile: 1.0,
+                kf_scale: 0.1,
+                ..ds
+            },
+        },
+        Point {
+            name: "ds_q1_kf0.03_dt0.8",
+            what: "density scaling to the slowest grain's step, Kf x 0.03, dt safety 0.8",
+            knobs: Knobs {
+                dt_safety: 0.8,
+                ds_quantile: 1.0,
+                kf_scale: 0.03,
+                ..ds
+            },
+        },
+        Point {
+            name: "ds_q1_kf0.03_dt0.95_tol1e-6",
+            what: "fast with density scaling to the slowest grain's critical step",
+            knobs: Knobs {
+                dt_safety: 0.95,
+                ds_quantile: 1.0,
+                kf_scale: 0.03,
+                solver_tolerance: 1e-6,
+                ..ds
+            },
+        },
+        Point {
             name: "ds_kf0.003_dt0.8",
             what: "density scaling, Kf x 0.003, dt safety 0.8",
             knobs: Knobs {
