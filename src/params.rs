@@ -266,11 +266,12 @@ pub struct Numerics {
     pub damping: f64,
     /// Density scaling during sample preparation (the stages end in static equilibrium).
     pub prep_density_scaling: bool,
-    /// Under density scaling in the scene's own stage: the quantile of the sediment grains'
-    /// own critical steps that every lighter or stiffer particle's inertia is raised to, so
-    /// the step is `dt_safety` times that quantile (0.5, the median, raises the hydrate disks
-    /// and half the grains; 1 raises every grain to the slowest one's step). Preparation
-    /// always uses the median.
+    /// Under density scaling in the `hf` scene's injection: the quantile of the sediment
+    /// grains' own critical steps that every lighter or stiffer particle's inertia is raised
+    /// to, so the step is `dt_safety` times that quantile (0.5, the median, raises the hydrate
+    /// disks and half the grains; 1 raises every grain to the slowest one's step), and never
+    /// longer than at the injection's start. Preparation and the dry scenes always use the
+    /// median.
     pub density_scaling_quantile: f64,
     /// Verlet skin of the neighbour list, as a fraction of the smallest radius.
     pub skin_fraction: f64,

@@ -175,7 +175,7 @@ pub fn due(sim: &Simulation, next: &mut f64, every: f64) -> Option<f64> {
 pub const HEALTH_INTERVAL: u64 = 500;
 
 /// Format tag of serialised snapshots (bumped whenever a serialised type changes).
-pub const SNAPSHOT_FORMAT: u32 = 4;
+pub const SNAPSHOT_FORMAT: u32 = 5;
 
 /// The binary encoding of snapshots and FMU states: bincode, fixed-width little-endian
 /// integers, every f64 bit for bit (infinities and NaN included), reading at most `limit`
@@ -346,7 +346,12 @@ impl Simulation {
             } = s;
             // the scene's own step (each scene's setup recomputes dt)
             world.dt_safety = params.numerics.dt_safety;
-            world.ds_quantile = params.numerics.density_scaling_quantile;
+            // (the quantile is the hf injection's knob, measured there; the dry scenes'
+            // loading keeps the median they were calibrated with, as preparation does)
+            world.ds_quantile = match params.scene {
+                SceneKind::Hf => params.numerics.density_scaling_quantile,
+                _ => 0.5,
+            };
             let scene = match params.scene {
                 SceneKind::Brazilian => {
                     SceneState::Brazilian(Brazilian::setup(&mut world, &params, &mut prep)?)

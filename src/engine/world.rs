@@ -115,6 +115,14 @@ pub struct World {
     /// Under density scaling, the quantile of the sediment grains' own critical steps that
     /// the step is raised to (0.5: their median).
     pub ds_quantile: f64,
+    /// Under density scaling, the longest critical step the inertias are raised to (the
+    /// `hf` scene holds the one of the injection's start, so that a loose grain after
+    /// breakdown cannot lengthen the step and add inertia to every grain).
+    #[serde(default)]
+    pub ds_step_cap: Option<f64>,
+    /// The critical step the last update raised the inertias to (density scaling).
+    #[serde(skip)]
+    pub ds_step: f64,
     /// Verlet skin (m).
     pub skin: f64,
     /// Servo gain and the largest wall displacement per step as a fraction of the skin.
@@ -208,6 +216,8 @@ impl World {
             dt_safety,
             density_scaling: false,
             ds_quantile: 0.5,
+            ds_step_cap: None,
+            ds_step: 0.0,
             skin,
             servo_alpha: 0.5,
             wall_step_fraction: 0.01,
@@ -403,8 +413,8 @@ impl World {
 
     /// dt = safety * min_i min(sqrt(m_i/k_i), sqrt(I_i/k_rot_i)). Under density scaling the
     /// inertial masses of the particles whose own critical step is below the `ds_quantile`
-    /// quantile of the sediment grains' critical steps (default their median) are raised to it
-    /// first.
+    /// quantile of the sediment grains' critical steps (default their median; at most
+    /// `ds_step_cap`) are raised to it first.
     pub fn update_time_step(&mut self) {
         if let Some(dt) = self.fixed_dt {
             self.p.imass.clone_from(&self.p.mass);
@@ -443,11 +453,15 @@ impl World {
             // every neighbour rebuild)
             let q = self.ds_quantile.clamp(0.0, 1.0);
             let at = ((own.len() as f64 * q).floor() as usize).min(own.len().saturating_sub(1));
-            let tau = if own.is_empty() {
+            let mut tau = if own.is_empty() {
                 0.0
             } else {
                 *own.select_nth_unstable_by(at, f64::total_cmp).1
             };
+            if let Some(cap) = self.ds_step_cap {
+                tau = tau.min(cap);
+            }
+            self.ds_step = tau;
             for (i, &(kt, kr)) in k.iter().enumerate() {
                 self.p.imass[i] = self.p.mass[i].max(kt * tau * tau);
                 self.p.iinertia[i] = self.p.inertia[i].max(kr * tau * tau);

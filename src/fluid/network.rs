@@ -265,6 +265,13 @@ pub struct Topology {
     /// displace fluid but bound nothing).
     pub floating_area: Vec<f64>,
     pub floating: u32,
+    /// The particle pairs (i < j) consecutive on some loop: each bounds two loops, so its
+    /// contact points and lens are computed once per step for both.
+    pub pairs: Vec<(u32, u32)>,
+    /// Per entry of a particle vertex: its halves toward `prev` and `next`, `2*pair + s` with
+    /// `s = 1` when the vertex is the pair's second particle ([`NONE`] toward a wall node or
+    /// a corner).
+    pub halves: Vec<[u32; 2]>,
 }
 
 impl Topology {
@@ -659,7 +666,38 @@ pub fn trace(w: &World, edges: &EdgeSet, hole_centre: Option<Vec2>) -> Topology 
     }
     t.part_start = ps;
     t.part_entries = pe;
+    index_pairs(&mut t);
     t
+}
+
+/// Fill [`Topology::pairs`] and [`Topology::halves`].
+fn index_pairs(t: &mut Topology) {
+    let mut pairs: Vec<(u32, u32)> = t
+        .entries
+        .iter()
+        .filter_map(|e| match (e.v, e.next) {
+            (Vert::Particle(a), Vert::Particle(b)) => Some((a.min(b), a.max(b))),
+            _ => None,
+        })
+        .collect();
+    pairs.sort_unstable();
+    pairs.dedup();
+    let half = |a: u32, x: Vert| match x {
+        Vert::Particle(b) => pairs
+            .binary_search(&(a.min(b), a.max(b)))
+            .map(|k| 2 * k as u32 + u32::from(a > b))
+            .unwrap_or(NONE),
+        _ => NONE,
+    };
+    t.halves = t
+        .entries
+        .iter()
+        .map(|e| match e.v {
+            Vert::Particle(a) => [half(a, e.prev), half(a, e.next)],
+            _ => [NONE, NONE],
+        })
+        .collect();
+    t.pairs = pairs;
 }
 
 /// Per-step geometry of the domains.
@@ -672,6 +710,12 @@ pub struct Geometry {
     pub chord: Vec<Vec2>,
     /// Per domain: total length of its wall pieces on each of the four walls.
     pub wall_len: Vec<[f64; 4]>,
+    /// Scratch of each step, per pair of [`Topology::pairs`]: the two contact points (the
+    /// first particle's, then the second's) and the lens area.
+    #[serde(skip)]
+    half_point: Vec<Vec2>,
+    #[serde(skip)]
+    pair_lens: Vec<f64>,
 }
 
 /// Contact point of particle vertex `v` toward vertex `x` on its loop.
@@ -715,22 +759,40 @@ fn cap_area(r: f64, depth: f64) -> f64 {
 /// Compute volumes (floored, into `volume`), chords and wall lengths at the current
 /// positions. `floor` is the volume floor as a fraction of the domain's polygon area.
 pub fn geometry(w: &World, t: &Topology, floor: f64, g: &mut Geometry, volume: &mut Vec<f64>) {
+    // each pair bounds two loops: its contact points and lens once, for both
+    let np = t.pairs.len();
+    g.half_point.resize(2 * np, Vec2::ZERO);
+    g.pair_lens.resize(np, 0.0);
+    g.half_point
+        .par_chunks_mut(2)
+        .zip(g.pair_lens.par_iter_mut())
+        .zip(t.pairs.par_iter())
+        .with_min_len(512)
+        .for_each(|((hp, lens), &(i, j))| {
+            let (i, j) = (i as usize, j as usize);
+            let (pi, pj) = (w.p.pos[i], w.p.pos[j]);
+            let (ri, rj) = (w.p.radius[i], w.p.radius[j]);
+            let d = pj - pi;
+            let dist = d.norm();
+            let overlap = ri + rj - dist;
+            hp[0] = pi + d * ((ri - 0.5 * overlap) / dist);
+            hp[1] = pj - d * ((rj - 0.5 * overlap) / dist);
+            *lens = lens_area(ri, rj, dist);
+        });
+    let (hpt, plens) = (&g.half_point, &g.pair_lens);
     let nd = t.domains();
     let per: Vec<(f64, f64, [f64; 4])> = (0..nd)
         .into_par_iter()
         .with_min_len(64)
         .map(|d| {
-            let es = t.entries_of(d);
+            let (s0, s1) = (t.start[d] as usize, t.start[d + 1] as usize);
             let mut area2 = 0.0;
             let mut sectors = 0.0;
-            let mut perim = 0.0;
             let mut wl = [0.0; 4];
-            for e in es {
+            for (e, h) in t.entries[s0..s1].iter().zip(&t.halves[s0..s1]) {
                 let pv = e.v.pos(w);
                 let pn = e.next.pos(w);
                 area2 += pv.cross(pn);
-                let seg = (pn - pv).norm();
-                perim += seg;
                 if let Vert::Particle(i) = e.v {
                     let r = w.p.radius[i as usize];
                     let pp = e.prev.pos(w);
@@ -743,15 +805,18 @@ pub fn geometry(w: &World, t: &Topology, floor: f64, g: &mut Geometry, volume: &
                     sectors += 0.5 * th * r * r;
                     match e.next {
                         Vert::Particle(j) => {
-                            let rj = w.p.radius[j as usize];
-                            sectors -= 0.5 * lens_area(r, rj, seg);
+                            sectors -= 0.5
+                                * if h[1] != NONE {
+                                    plens[(h[1] / 2) as usize]
+                                } else {
+                                    lens_area(r, w.p.radius[j as usize], a.norm())
+                                };
                         }
-                        Vert::Wall(..) => sectors -= 0.5 * cap_area(r, r - seg),
+                        Vert::Wall(..) => sectors -= 0.5 * cap_area(r, r - a.norm()),
                         Vert::Corner(..) => {}
                     }
                     if let Vert::Wall(..) = e.prev {
-                        let s = (pp - pv).norm();
-                        sectors -= 0.5 * cap_area(r, r - s);
+                        sectors -= 0.5 * cap_area(r, r - b.norm());
                     }
                 } else if !matches!(e.next, Vert::Particle(_)) {
                     // a wall piece: both ends on the same wall
@@ -766,11 +831,10 @@ pub fn geometry(w: &World, t: &Topology, floor: f64, g: &mut Geometry, volume: &
                         }
                         _ => 0,
                     };
-                    wl[k as usize & 3] += seg;
+                    wl[k as usize & 3] += (pn - pv).norm();
                 }
             }
             let raw = 0.5 * area2 - sectors - t.floating_area[d];
-            let _ = perim;
             (raw, raw.max(floor * (0.5 * area2).abs()), wl)
         })
         .collect();
@@ -784,13 +848,20 @@ pub fn geometry(w: &World, t: &Topology, floor: f64, g: &mut Geometry, volume: &
     }
     g.chord.clear();
     g.chord.resize(t.entries.len(), Vec2::ZERO);
+    let point = |i: u32, x: Vert, h: u32| {
+        if h != NONE {
+            hpt[h as usize]
+        } else {
+            contact_point(w, i, x)
+        }
+    };
     g.chord
         .par_iter_mut()
-        .zip(t.entries.par_iter())
+        .zip(t.entries.par_iter().zip(t.halves.par_iter()))
         .with_min_len(1024)
-        .for_each(|(c, e)| {
+        .for_each(|(c, (e, h))| {
             if let Vert::Particle(i) = e.v {
-                *c = contact_point(w, i, e.next) - contact_point(w, i, e.prev);
+                *c = point(i, e.next, h[1]) - point(i, e.prev, h[0]);
             }
         });
 }

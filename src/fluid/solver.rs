@@ -96,6 +96,18 @@ pub struct Workspace {
     ldiag: Vec<f64>,
     /// For each strictly-lower entry of L, its position in `val`.
     lsrc: Vec<u32>,
+    /// For each strictly-lower entry (i, j) of L, the pairs of positions in `lval` of rows i
+    /// and j with a common column below j (the terms of the factor's dot product, in column
+    /// order): `fpairs[fstart[k]..fstart[k + 1]]`.
+    fstart: Vec<u32>,
+    fpairs: Vec<(u32, u32)>,
+    /// The strictly upper part of L^T by rows (CSR; `usrc` its positions in `lval`), so that
+    /// the backward solve gathers from the finished rows instead of scattering into the
+    /// unfinished ones.
+    urow: Vec<u32>,
+    ucol: Vec<u32>,
+    usrc: Vec<u32>,
+    uval: Vec<f64>,
     r: Vec<f64>,
     z: Vec<f64>,
     pv: Vec<f64>,
@@ -167,6 +179,55 @@ impl Workspace {
             }
             self.lrow.push(self.lcol.len() as u32);
         }
+        // the factor's dot products: which entries of rows i and j meet
+        self.fstart.clear();
+        self.fpairs.clear();
+        self.fstart.push(0);
+        for i in 0..n {
+            let s = self.lrow[i] as usize;
+            for k in s..self.lrow[i + 1] as usize {
+                let j = self.lcol[k] as usize;
+                let (mut a, ae) = (s, k);
+                let (mut b, be) = (self.lrow[j] as usize, self.lrow[j + 1] as usize);
+                while a < ae && b < be {
+                    let (ca, cb) = (self.lcol[a], self.lcol[b]);
+                    if ca == cb {
+                        self.fpairs.push((a as u32, b as u32));
+                        a += 1;
+                        b += 1;
+                    } else if ca < cb {
+                        a += 1;
+                    } else {
+                        b += 1;
+                    }
+                }
+                self.fstart.push(self.fpairs.len() as u32);
+            }
+        }
+        // L^T's rows: entry (i, j) of L is entry (j, i) of L^T
+        self.urow.clear();
+        self.urow.resize(n + 1, 0);
+        for &j in &self.lcol {
+            self.urow[j as usize + 1] += 1;
+        }
+        for j in 0..n {
+            self.urow[j + 1] += self.urow[j];
+        }
+        let mut fill: Vec<u32> = self.urow[..n].to_vec();
+        self.ucol.clear();
+        self.ucol.resize(self.lcol.len(), 0);
+        self.usrc.clear();
+        self.usrc.resize(self.lcol.len(), 0);
+        for i in 0..n {
+            for k in self.lrow[i] as usize..self.lrow[i + 1] as usize {
+                let j = self.lcol[k] as usize;
+                let m = fill[j] as usize;
+                self.ucol[m] = i as u32;
+                self.usrc[m] = k as u32;
+                fill[j] += 1;
+            }
+        }
+        self.uval.resize(self.lcol.len(), 0.0);
         self.val.resize(self.col.len(), 0.0);
         self.lval.resize(self.lcol.len(), 0.0);
         self.ldiag.resize(n, 0.0);
@@ -201,20 +262,11 @@ impl Workspace {
             for k in s..e {
                 let j = self.lcol[k] as usize;
                 // dot of rows i and j of L over columns < j
-                let (mut a, ae) = (s, k);
-                let (mut b, be) = (self.lrow[j] as usize, self.lrow[j + 1] as usize);
                 let mut dot = 0.0;
-                while a < ae && b < be {
-                    let (ca, cb) = (self.lcol[a], self.lcol[b]);
-                    if ca == cb {
-                        dot += self.lval[a] * self.lval[b];
-                        a += 1;
-                        b += 1;
-                    } else if ca < cb {
-                        a += 1;
-                    } else {
-                        b += 1;
-                    }
+                for &(a, b) in
+                    &self.fpairs[self.fstart[k] as usize..self.fstart[k + 1] as usize]
+                {
+                    dot += self.lval[a as usize] * self.lval[b as usize];
                 }
                 self.lval[k] = (self.val[self.lsrc[k] as usize] - dot) / self.ldiag[j];
             }
@@ -225,6 +277,9 @@ impl Workspace {
             let aii = self.val[self.dpos[i] as usize];
             let piv = aii - sq;
             self.ldiag[i] = if piv > 0.0 { piv.sqrt() } else { aii.sqrt() };
+        }
+        for (u, &k) in self.uval.iter_mut().zip(&self.usrc) {
+            *u = self.lval[k as usize];
         }
     }
 
@@ -239,26 +294,39 @@ impl Workspace {
             z[i] = v / self.ldiag[i];
         }
         for i in (0..n).rev() {
-            z[i] /= self.ldiag[i];
-            let zi = z[i];
-            for k in self.lrow[i] as usize..self.lrow[i + 1] as usize {
-                z[self.lcol[k] as usize] -= self.lval[k] * zi;
+            let mut v = z[i];
+            for m in self.urow[i] as usize..self.urow[i + 1] as usize {
+                v -= self.uval[m] * z[self.ucol[m] as usize];
             }
+            z[i] = v / self.ldiag[i];
         }
     }
 
     fn matvec(&self, v: &[f64], out: &mut [f64]) {
         use rayon::prelude::*;
-        out.par_iter_mut()
-            .enumerate()
-            .with_min_len(2048)
-            .for_each(|(i, o)| {
-                let mut s = 0.0;
-                for k in self.row[i] as usize..self.row[i + 1] as usize {
-                    s += self.val[k] * v[self.col[k] as usize];
-                }
-                *o = s;
-            });
+        const ROWS: usize = 2048;
+        if rayon::current_num_threads() == 1 || out.len() <= ROWS {
+            self.matvec_rows(v, 0, out);
+        } else {
+            out.par_chunks_mut(ROWS)
+                .enumerate()
+                .for_each(|(c, o)| self.matvec_rows(v, c * ROWS, o));
+        }
+    }
+
+    /// Rows `first..first + out.len()` of A v (one loop the compiler sees whole, whatever
+    /// else shares its code unit).
+    #[inline(never)]
+    fn matvec_rows(&self, v: &[f64], first: usize, out: &mut [f64]) {
+        let row = &self.row[first..first + out.len() + 1];
+        for (o, w) in out.iter_mut().zip(row.windows(2)) {
+            let (a, b) = (w[0] as usize, w[1] as usize);
+            let mut s = 0.0;
+            for (x, &c) in self.val[a..b].iter().zip(&self.col[a..b]) {
+                s += x * v[c as usize];
+            }
+            *o = s;
+        }
     }
 }
 
