@@ -224,7 +224,7 @@
       <Real unit="1" min="0" max="1" start="0"/>
     </ScalarVariable>
     <ScalarVariable name="kf_scale" valueReference="116" causality="parameter" variability="fixed"
-      description="Scaling of the fluid bulk modulus in the pore network (a numerical knob, docs/accuracy.md); 0: the preset's">
+      description="Scaling of the fluid bulk modulus in the pore network (a numerical knob, docs/accuracy.md); 0: the preset's. Above 0.1 only with the accurate or reference preset (the others scale density to the slowest grain, which needs a scaled fluid)">
       <Real unit="1" min="0" max="1" start="0"/>
     </ScalarVariable>
     <!-- 32 -->

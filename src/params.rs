@@ -583,6 +583,10 @@ impl std::str::FromStr for Preset {
     }
 }
 
+/// The largest Kf scale at which density scaling may use a quantile above the median
+/// (measured at 0.1 and 0.03; at 1 the hole's wall responds too late: docs/accuracy.md).
+pub const KF_SCALE_MAX_FOR_HIGH_QUANTILE: f64 = 0.1;
+
 /// The numerical knobs a preset sets (the physics is not among them).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Knobs {
@@ -629,12 +633,14 @@ impl Knobs {
             },
             Preset::Balanced => Knobs {
                 density_scaling: true,
+                ds_quantile: 1.0,
                 kf_scale: 0.1,
                 dt_safety: 0.8,
                 ..reference
             },
             Preset::Fast => Knobs {
                 density_scaling: true,
+                ds_quantile: 1.0,
                 kf_scale: 0.03,
                 dt_safety: 0.95,
                 solver_tolerance: 1e-6,
@@ -920,6 +926,26 @@ impl Params {
         c.positive("viscosity", f.viscosity, 1e6)?;
         c.positive("bulk_modulus", f.bulk_modulus, 1e12)?;
         c.range("kf_scale", f.kf_scale, 1e-6, 1.0, false)?;
+        // Density scaling to a high quantile slows the hole's wall: at the true fluid
+        // stiffness the hole pressurises in microseconds, and quantile 1 at Kf x 1 was
+        // measured to give spurious breakdowns at 13 us in three of five samples
+        // (docs/accuracy.md); at Kf x 0.1 and below it agrees with the reference.
+        if self.scene == SceneKind::Hf
+            && self.hf.density_scaling
+            && self.numerics.density_scaling_quantile > 0.5
+            && f.kf_scale > KF_SCALE_MAX_FOR_HIGH_QUANTILE
+        {
+            return Err(Error::param(
+                "numerics.density_scaling_quantile",
+                self.numerics.density_scaling_quantile,
+                format!(
+                    "at most 0.5 when fluid.kf_scale ({}) is above {KF_SCALE_MAX_FOR_HIGH_QUANTILE}: \
+                     a higher quantile adds too much inertia to the hole's wall for a stiff \
+                     fluid (set numerics.density_scaling_quantile=0.5, or use --preset accurate)",
+                    f.kf_scale
+                ),
+            ));
+        }
         c.range("p0", f.p0, -1e8, 1e8, false)?;
         c.range("f0", f.f0, 0.0, 1e9, false)?;
         c.range("solver_tolerance", f.solver_tolerance, 1e-15, 1e-3, false)?;

@@ -141,6 +141,11 @@ fn bad_input_is_refused_with_field_and_range() {
         &["run", "--set", "numerics.density_scaling_quantile=0"],
         &["numerics.density_scaling_quantile", "(0e0, 1e0]"],
     );
+    // the default preset's density scaling to the slowest grain needs a scaled fluid
+    refused(
+        &["run", "--set", "fluid.kf_scale=1"],
+        &["numerics.density_scaling_quantile", "fluid.kf_scale", "0.5"],
+    );
     refused(
         &["study", "rate", "--rate-scale", "-2"],
         &["--rate-scale", "(0, 1e6]"],

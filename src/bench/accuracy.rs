@@ -182,14 +182,6 @@ pub fn points() -> Vec<Point> {
             },
         },
         Point {
-            name: "ds_q1",
-            what: "density scaling to the slowest grain's critical step",
-            knobs: Knobs {
-                ds_quantile: 1.0,
-                ..ds
-            },
-        },
-        Point {
             name: "ds_q1_kf0.1_dt0.95",
             what: "density scaling to the slowest grain's step, Kf x 0.1, dt safety 0.95",
             knobs: Knobs {
