@@ -46,10 +46,13 @@ WELL_FMU = ROOT / "target" / "fmu" / "hbsfrac_well.fmu"
 
 # A 4 mm hydrate-free sample of a tight sediment (k0 = 1e-15 m^2), which breaks down within a
 # few milliseconds (docs/fluid.md); at the paper's default k0 = 1e-13 the injection leaks off.
-# the tight 4 mm test sample; Kf x 0.01 and dt safety 0.5 (the default preset before the
-# accuracy benchmark picked `balanced`), the configuration docs/coupling.md analyses
+# the tight 4 mm test sample; Kf x 0.01 and dt safety 0.5 with density scaling to the median
+# grain's step (the `accurate` preset with those two overrides: the default preset before the
+# accuracy benchmark picked `balanced`), the configuration docs/coupling.md analyses. (The
+# presets `balanced` and `fast` scale density to the slowest grain's step, and the added
+# inertia makes the hole look stiffer over a short exchange step: docs/coupling.md.)
 SMALL_SAMPLE = {"width": 4e-3, "height": 4e-3, "hydrate_saturation": 0.0, "k0": 1e-15, "threads": 1,
-                "kf_scale": 0.01, "dt_safety": 0.5}
+                "preset": 2, "kf_scale": 0.01, "dt_safety": 0.5}
 
 OK, WARNING, DISCARD, ERROR = 0, 1, 2, 3
 

@@ -263,9 +263,7 @@ impl Workspace {
                 let j = self.lcol[k] as usize;
                 // dot of rows i and j of L over columns < j
                 let mut dot = 0.0;
-                for &(a, b) in
-                    &self.fpairs[self.fstart[k] as usize..self.fstart[k + 1] as usize]
-                {
+                for &(a, b) in &self.fpairs[self.fstart[k] as usize..self.fstart[k + 1] as usize] {
                     dot += self.lval[a as usize] * self.lval[b as usize];
                 }
                 self.lval[k] = (self.val[self.lsrc[k] as usize] - dot) / self.ldiag[j];

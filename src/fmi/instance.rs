@@ -1063,7 +1063,9 @@ mod tests {
     fn instability_is_a_discard_and_a_restore_recovers() {
         let log = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
         let mut i = small(log.clone());
-        let h = 1e-4;
+        // a step long enough to hold a health check (every HEALTH_INTERVAL cycles)
+        let h =
+            (crate::simulation::HEALTH_INTERVAL + 100) as f64 * i.sim.as_ref().unwrap().world.dt;
         assert_eq!(i.do_step(0.0, h), Status::Ok);
         let saved = i.get_state(None).unwrap();
         assert_eq!(i.do_step(h, h), Status::Ok);
