@@ -346,12 +346,6 @@ impl Simulation {
             } = s;
             // the scene's own step (each scene's setup recomputes dt)
             world.dt_safety = params.numerics.dt_safety;
-            // (the quantile is the hf injection's knob, measured there; the dry scenes'
-            // loading keeps the median they were calibrated with, as preparation does)
-            world.ds_quantile = match params.scene {
-                SceneKind::Hf => params.numerics.density_scaling_quantile,
-                _ => 0.5,
-            };
             let scene = match params.scene {
                 SceneKind::Brazilian => {
                     SceneState::Brazilian(Brazilian::setup(&mut world, &params, &mut prep)?)

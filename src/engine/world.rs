@@ -120,9 +120,6 @@ pub struct World {
     /// breakdown cannot lengthen the step and add inertia to every grain).
     #[serde(default)]
     pub ds_step_cap: Option<f64>,
-    /// The critical step the last update raised the inertias to (density scaling).
-    #[serde(skip)]
-    pub ds_step: f64,
     /// Verlet skin (m).
     pub skin: f64,
     /// Servo gain and the largest wall displacement per step as a fraction of the skin.
@@ -217,7 +214,6 @@ impl World {
             density_scaling: false,
             ds_quantile: 0.5,
             ds_step_cap: None,
-            ds_step: 0.0,
             skin,
             servo_alpha: 0.5,
             wall_step_fraction: 0.01,
@@ -414,13 +410,14 @@ impl World {
     /// dt = safety * min_i min(sqrt(m_i/k_i), sqrt(I_i/k_rot_i)). Under density scaling the
     /// inertial masses of the particles whose own critical step is below the `ds_quantile`
     /// quantile of the sediment grains' critical steps (default their median; at most
-    /// `ds_step_cap`) are raised to it first.
-    pub fn update_time_step(&mut self) {
+    /// `ds_step_cap`) are raised to it first. Returns that critical step under density
+    /// scaling.
+    pub fn update_time_step(&mut self) -> Option<f64> {
         if let Some(dt) = self.fixed_dt {
             self.p.imass.clone_from(&self.p.mass);
             self.p.iinertia.clone_from(&self.p.inertia);
             self.dt = dt;
-            return;
+            return None;
         }
         let k = self.particle_stiffness();
         let crit = |m: f64, i: f64, (kt, kr): (f64, f64)| -> f64 {
@@ -437,6 +434,7 @@ impl World {
             a.min(b)
         };
         let n = self.p.len();
+        let mut raised_to = None;
         if self.density_scaling {
             let mut own: Vec<f64> = (0..n)
                 .filter(|&i| self.p.kind[i] == crate::model::Kind::Sediment)
@@ -461,7 +459,7 @@ impl World {
             if let Some(cap) = self.ds_step_cap {
                 tau = tau.min(cap);
             }
-            self.ds_step = tau;
+            raised_to = Some(tau);
             for (i, &(kt, kr)) in k.iter().enumerate() {
                 self.p.imass[i] = self.p.mass[i].max(kt * tau * tau);
                 self.p.iinertia[i] = self.p.inertia[i].max(kr * tau * tau);
@@ -483,6 +481,7 @@ impl World {
                 1e-9
             }
         };
+        raised_to
     }
 
     /// Stop every particle and wall (velocities and spins zeroed; positions and contact

@@ -726,12 +726,18 @@ fn contact_point(w: &World, v: u32, x: Vert) -> Vec2 {
     match x {
         Vert::Particle(j) => {
             let d = w.p.pos[j as usize] - pv;
-            let dist = d.norm();
-            let overlap = rv + w.p.radius[j as usize] - dist;
-            pv + d * ((rv - 0.5 * overlap) / dist)
+            pair_point(pv, rv, d, d.norm(), w.p.radius[j as usize])
         }
         other => other.pos(w),
     }
+}
+
+/// Contact point of the disk at `pv` (radius `rv`) toward a disk of radius `rj` at `pv + d`,
+/// `dist = |d|` away: the middle of their overlap on the line of centres.
+#[inline]
+fn pair_point(pv: Vec2, rv: f64, d: Vec2, dist: f64, rj: f64) -> Vec2 {
+    let overlap = rv + rj - dist;
+    pv + d * ((rv - 0.5 * overlap) / dist)
 }
 
 fn lens_area(r1: f64, r2: f64, d: f64) -> f64 {
@@ -774,9 +780,8 @@ pub fn geometry(w: &World, t: &Topology, floor: f64, g: &mut Geometry, volume: &
             let (ri, rj) = (w.p.radius[i], w.p.radius[j]);
             let d = pj - pi;
             let dist = d.norm();
-            let overlap = ri + rj - dist;
-            hp[0] = pi + d * ((ri - 0.5 * overlap) / dist);
-            hp[1] = pj - d * ((rj - 0.5 * overlap) / dist);
+            hp[0] = pair_point(pi, ri, d, dist, rj);
+            hp[1] = pair_point(pj, rj, -d, dist, ri);
             *lens = lens_area(ri, rj, dist);
         });
     let (hpt, plens) = (&g.half_point, &g.pair_lens);

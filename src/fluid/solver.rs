@@ -96,11 +96,6 @@ pub struct Workspace {
     ldiag: Vec<f64>,
     /// For each strictly-lower entry of L, its position in `val`.
     lsrc: Vec<u32>,
-    /// For each strictly-lower entry (i, j) of L, the pairs of positions in `lval` of rows i
-    /// and j with a common column below j (the terms of the factor's dot product, in column
-    /// order): `fpairs[fstart[k]..fstart[k + 1]]`.
-    fstart: Vec<u32>,
-    fpairs: Vec<(u32, u32)>,
     /// The strictly upper part of L^T by rows (CSR; `usrc` its positions in `lval`), so that
     /// the backward solve gathers from the finished rows instead of scattering into the
     /// unfinished ones.
@@ -179,31 +174,6 @@ impl Workspace {
             }
             self.lrow.push(self.lcol.len() as u32);
         }
-        // the factor's dot products: which entries of rows i and j meet
-        self.fstart.clear();
-        self.fpairs.clear();
-        self.fstart.push(0);
-        for i in 0..n {
-            let s = self.lrow[i] as usize;
-            for k in s..self.lrow[i + 1] as usize {
-                let j = self.lcol[k] as usize;
-                let (mut a, ae) = (s, k);
-                let (mut b, be) = (self.lrow[j] as usize, self.lrow[j + 1] as usize);
-                while a < ae && b < be {
-                    let (ca, cb) = (self.lcol[a], self.lcol[b]);
-                    if ca == cb {
-                        self.fpairs.push((a as u32, b as u32));
-                        a += 1;
-                        b += 1;
-                    } else if ca < cb {
-                        a += 1;
-                    } else {
-                        b += 1;
-                    }
-                }
-                self.fstart.push(self.fpairs.len() as u32);
-            }
-        }
         // L^T's rows: entry (i, j) of L is entry (j, i) of L^T
         self.urow.clear();
         self.urow.resize(n + 1, 0);
@@ -262,9 +232,20 @@ impl Workspace {
             for k in s..e {
                 let j = self.lcol[k] as usize;
                 // dot of rows i and j of L over columns < j
+                let (mut a, ae) = (s, k);
+                let (mut b, be) = (self.lrow[j] as usize, self.lrow[j + 1] as usize);
                 let mut dot = 0.0;
-                for &(a, b) in &self.fpairs[self.fstart[k] as usize..self.fstart[k + 1] as usize] {
-                    dot += self.lval[a as usize] * self.lval[b as usize];
+                while a < ae && b < be {
+                    let (ca, cb) = (self.lcol[a], self.lcol[b]);
+                    if ca == cb {
+                        dot += self.lval[a] * self.lval[b];
+                        a += 1;
+                        b += 1;
+                    } else if ca < cb {
+                        a += 1;
+                    } else {
+                        b += 1;
+                    }
                 }
                 self.lval[k] = (self.val[self.lsrc[k] as usize] - dot) / self.ldiag[j];
             }

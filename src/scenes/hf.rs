@@ -146,6 +146,9 @@ impl Hf {
         {
             w.walls[k].servo = Some(s);
         }
+        // the quantile is this scene's knob, measured here (docs/accuracy.md); preparation
+        // and the dry scenes keep the median
+        w.ds_quantile = params.numerics.density_scaling_quantile;
         w.set_density_scaling(cfg.density_scaling);
         // Injection starts from rest. The consolidation stops once the wall stresses and the
         // unbalanced-force ratio meet their tolerances, while the grains still follow the
@@ -173,14 +176,11 @@ impl Hf {
                 }
             }
         }
-        w.update_time_step();
         // Under density scaling the step is raised to a quantile of the grains' own critical
         // steps at every neighbour rebuild. Held at most at its start value: at quantile 1 it
         // is the slowest grain's, and after breakdown a grain left with one soft contact
         // lengthened it five-fold in one 10 mm run (and every grain's inertia 25-fold).
-        if w.density_scaling {
-            w.ds_step_cap = Some(w.ds_step);
-        }
+        w.ds_step_cap = w.update_time_step();
         let half_width =
             0.5 * (w.walls[1].pos - w.walls[0].pos).min(w.walls[3].pos - w.walls[2].pos);
         Ok(Hf {
