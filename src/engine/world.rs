@@ -5,7 +5,7 @@
 
 use super::grid::neighbour_pairs;
 use crate::math::{StateHasher, Vec2};
-use crate::model::contact::PairState;
+use crate::model::block::{evaluate_block, Kinematics, CONTACT_BLOCK};
 use crate::model::walls::servo_velocity;
 use crate::model::{Axis, Contact, ContactType, CrackMode, Laws, Model, Particles, Wall};
 use rayon::prelude::*;
@@ -178,21 +178,6 @@ struct PairOut {
     force_j: Vec2,
     mom_i: f64,
     mom_j: f64,
-}
-
-/// The kinematics of particles i and j for their contact's evaluation.
-#[inline]
-fn pair_state(p: &Particles, i: usize, j: usize) -> PairState {
-    PairState {
-        xi: p.pos[i],
-        xj: p.pos[j],
-        vi: p.vel[i],
-        vj: p.vel[j],
-        wi: p.omega[i],
-        wj: p.omega[j],
-        ri: p.radius[i],
-        rj: p.radius[j],
-    }
 }
 
 fn default_laws() -> Laws {
@@ -592,16 +577,23 @@ impl World {
         let laws = &self.laws;
         p.force.copy_from_slice(&p.ext_force);
         p.moment.fill(0.0);
+        let k = Kinematics {
+            pos: &p.pos,
+            vel: &p.vel,
+            omega: &p.omega,
+            radius: &p.radius,
+        };
+        let (force, moment) = (&mut p.force, &mut p.moment);
         let mut any_failed = false;
-        for c in self.contacts.iter_mut() {
-            let (i, j) = (c.i as usize, c.j as usize);
-            let s = pair_state(p, i, j);
-            c.evaluate(&s, dt, laws);
-            any_failed |= c.failed.is_some();
-            p.force[i] -= c.force_j;
-            p.moment[i] += c.mom_i;
-            p.force[j] += c.force_j;
-            p.moment[j] += c.mom_j;
+        for b in self.contacts.chunks_mut(CONTACT_BLOCK) {
+            any_failed |= evaluate_block(b, k, dt, laws);
+            for c in b.iter() {
+                let (i, j) = (c.i as usize, c.j as usize);
+                force[i] -= c.force_j;
+                moment[i] += c.mom_i;
+                force[j] += c.force_j;
+                moment[j] += c.mom_j;
+            }
         }
         self.record_failures(any_failed);
     }
@@ -609,24 +601,29 @@ impl World {
     fn contact_pass(&mut self, dt: f64) {
         let p = &self.p;
         let laws = &self.laws;
+        let k = Kinematics {
+            pos: &p.pos,
+            vel: &p.vel,
+            omega: &p.omega,
+            radius: &p.radius,
+        };
         let any_failed = std::sync::atomic::AtomicBool::new(false);
         self.pair_out
             .resize(self.contacts.len(), PairOut::default());
         self.contacts
-            .par_iter_mut()
-            .zip(self.pair_out.par_iter_mut())
-            .with_min_len(512)
-            .for_each(|(c, out)| {
-                let (i, j) = (c.i as usize, c.j as usize);
-                let s = pair_state(p, i, j);
-                c.evaluate(&s, dt, laws);
-                *out = PairOut {
-                    force_j: c.force_j,
-                    mom_i: c.mom_i,
-                    mom_j: c.mom_j,
-                };
-                if c.failed.is_some() {
+            .par_chunks_mut(CONTACT_BLOCK)
+            .zip(self.pair_out.par_chunks_mut(CONTACT_BLOCK))
+            .with_min_len(512 / CONTACT_BLOCK)
+            .for_each(|(b, outs)| {
+                if evaluate_block(b, k, dt, laws) {
                     any_failed.store(true, std::sync::atomic::Ordering::Relaxed);
+                }
+                for (c, out) in b.iter().zip(outs) {
+                    *out = PairOut {
+                        force_j: c.force_j,
+                        mom_i: c.mom_i,
+                        mom_j: c.mom_j,
+                    };
                 }
             });
         self.record_failures(any_failed.into_inner());

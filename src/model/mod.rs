@@ -1,5 +1,6 @@
 //! What the material is: particles, the contact laws (one file each) and the walls.
 
+pub mod block;
 pub mod bond;
 pub mod contact;
 pub mod flat_joint;
