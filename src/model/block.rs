@@ -1,10 +1,18 @@
 //! The contact pass in blocks: contacts are evaluated [`CONTACT_BLOCK`] at a time, in contact
-//! order. A block whose contacts all follow LAMMPS's Hooke law (`model::hooke`) is gathered
-//! into lanes and computed with no branch (AVX2 where the processor has it, chosen at run
-//! time); every other block goes contact by contact through [`Contact::evaluate`]. The lanes
-//! do the same IEEE operations in the same order as the scalar law, with selects where it
-//! branches and no FMA, so both give the same bits (test
-//! `hooke_blocks_give_the_bits_of_the_scalar_law`).
+//! order. Two kinds of block are gathered into lanes and computed with no branch (AVX2 where
+//! the processor has it, chosen at run time):
+//! - a block whose contacts all follow LAMMPS's Hooke law (`model::hooke`, the peer
+//!   benchmark's law);
+//! - a block of the model's own laws that holds a parallel bond (rolling-resistance linear,
+//!   parallel bond and flat joint side by side, each lane's result selected by its model).
+//!
+//! Every other block goes contact by contact through [`Contact::evaluate`]: measured on the
+//! Brazilian test (2026-12-16), blocks of flat joints and rolling contacts alone were about
+//! 6 % slower on lanes than scalar (their branches are predictable, and the lanes gather
+//! about 25 numbers a contact), while blocks with parallel bonds, where the models mix, were
+//! about 16 % faster. The lanes do the same IEEE operations in the same order as the scalar
+//! laws, with selects where they branch and no FMA, so both give the same bits (tests
+//! `hooke_blocks_give_the_bits_of_the_scalar_law`, `bonded_blocks_give_the_bits_of_the_scalar_laws`).
 
 use super::contact::{Contact, Laws, Model, PairState};
 use super::hooke::HookeLaw;
@@ -52,11 +60,182 @@ pub fn evaluate_block(cs: &mut [Contact], k: Kinematics, dt: f64, laws: &Laws) -
             return false;
         }
     }
+    if laws.hooke.is_none() && cs.iter().any(|c| c.model == Model::ParallelBond) {
+        // the model's own laws, mixed (see the module's note)
+        return bonded_block(cs, k, dt, laws);
+    }
     let mut any = false;
     for c in cs.iter_mut() {
         let s = k.pair(c.i as usize, c.j as usize);
         c.evaluate(&s, dt, laws);
         any |= c.failed.is_some();
+    }
+    any
+}
+
+fn bonded_block(cs: &mut [Contact], k: Kinematics, dt: f64, laws: &Laws) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor has AVX2 (checked just above)
+            return unsafe { bonded_block_avx2(cs, k, dt, laws) };
+        }
+    }
+    bonded_block_lanes(cs, k, dt, laws)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn bonded_block_avx2(cs: &mut [Contact], k: Kinematics, dt: f64, laws: &Laws) -> bool {
+    bonded_block_lanes(cs, k, dt, laws)
+}
+
+/// The model's own laws on lanes (`Contact::evaluate` for the rolling-resistance linear
+/// model, the parallel bond and the flat joint, operation for operation, each model's result
+/// selected by the lane's model). A lane whose bond fails, whose pair has no direction, or
+/// that follows another law is left to [`Contact::evaluate`] after the block: the lanes write
+/// nothing back for it, so it starts from its state before the cycle.
+#[inline(always)]
+fn bonded_block_lanes(cs: &mut [Contact], k: Kinematics, dt: f64, laws: &Laws) -> bool {
+    const B: usize = CONTACT_BLOCK;
+    let m = cs.len().min(B);
+    // the unused lanes hold a harmless pair: 1 apart, radii 0, rolling (not touching)
+    let mut xj = [1.0f64; B];
+    let (mut xi, mut yi, mut yj) = ([0.0f64; B], [0.0f64; B], [0.0f64; B]);
+    let (mut vxi, mut vyi, mut vxj, mut vyj) = ([0.0f64; B], [0.0f64; B], [0.0f64; B], [0.0f64; B]);
+    let (mut wi, mut wj, mut ri, mut rj) = ([0.0f64; B], [0.0f64; B], [0.0f64; B], [0.0f64; B]);
+    // 0 rolling, 1 parallel bond, 2 flat joint, 3 another law (left to the scalar path)
+    let mut kind = [0u8; B];
+    let (mut kn, mut ks, mut kroll, mut rbar) =
+        ([0.0f64; B], [0.0f64; B], [0.0f64; B], [0.0f64; B]);
+    let (mut area, mut rb, mut inertia) = ([1.0f64; B], [0.0f64; B], [1.0f64; B]);
+    let (mut kbn, mut kbs, mut kbm, mut d0) = ([0.0f64; B], [0.0f64; B], [0.0f64; B], [0.0f64; B]);
+    let (mut fs, mut mr, mut fbs, mut mb) = ([0.0f64; B], [0.0f64; B], [0.0f64; B], [0.0f64; B]);
+    for (l, c) in cs[..m].iter().enumerate() {
+        let (i, j) = (c.i as usize, c.j as usize);
+        let (a, b) = (k.pos[i], k.pos[j]);
+        (xi[l], yi[l], xj[l], yj[l]) = (a.x, a.y, b.x, b.y);
+        let (va, vb) = (k.vel[i], k.vel[j]);
+        (vxi[l], vyi[l], vxj[l], vyj[l]) = (va.x, va.y, vb.x, vb.y);
+        (wi[l], wj[l], ri[l], rj[l]) = (k.omega[i], k.omega[j], k.radius[i], k.radius[j]);
+        kind[l] = match c.model {
+            Model::Rolling => 0,
+            Model::ParallelBond => 1,
+            Model::FlatJoint => 2,
+            Model::Hooke | Model::HookeBond => 3,
+        };
+        (kn[l], ks[l], kroll[l], rbar[l]) = (c.kn, c.ks, c.kroll, c.rbar);
+        (area[l], rb[l], inertia[l]) = (c.sec.area, c.sec.rb, c.sec.inertia);
+        (kbn[l], kbs[l], kbm[l], d0[l]) = (c.kbn, c.kbs, c.kbm, c.d0);
+        (fs[l], mr[l], fbs[l], mb[l]) = (c.fs, c.mr, c.fbs, c.mb);
+    }
+    let mu_r = laws.rr.mu * laws.friction_scale;
+    let mur_r = laws.rr.mu_r * laws.friction_scale;
+    let mu_p = laws.pb.mu;
+    let (sp, sf) = (&laws.pb.strength, &laws.fj.strength);
+    // per lane: fs, mr, fbs, mb, fn_, fbn, force_j (x, y), mom_i, mom_j
+    let mut out = [[0.0f64; 10]; B];
+    let mut scalar = [false; B];
+    for l in 0..B {
+        let (roll, pb, fj) = (kind[l] == 0, kind[l] == 1, kind[l] == 2);
+        let dvx = xj[l] - xi[l];
+        let dvy = yj[l] - yi[l];
+        let dist = (dvx * dvx + dvy * dvy).sqrt();
+        let undirected = dist.is_nan() | (dist <= 0.0);
+        let inv = 1.0 / dist;
+        let (nx, ny) = (dvx * inv, dvy * inv);
+        let (tx, ty) = (-ny, nx);
+        let overlap = ri[l] + rj[l] - dist;
+        let apart = roll & (overlap <= 0.0);
+        // contact point: the middle of the overlap (or of the gap of a bonded pair)
+        let h = ri[l] - 0.5 * overlap;
+        let xcx = xi[l] + nx * h;
+        let xcy = yi[l] + ny * h;
+        let (cix, ciy) = (xcx - xi[l], xcy - yi[l]);
+        let (cjx, cjy) = (xcx - xj[l], xcy - yj[l]);
+        let vcix = vxi[l] + (-ciy) * wi[l];
+        let vciy = vyi[l] + cix * wi[l];
+        let vcjx = vxj[l] + (-cjy) * wj[l];
+        let vcjy = vyj[l] + cjx * wj[l];
+        let (vrx, vry) = (vcjx - vcix, vcjy - vciy);
+        let dus = (vrx * tx + vry * ty) * dt;
+        let dtheta = (wj[l] - wi[l]) * dt;
+        // the linear part (rolling, parallel bond): no tension, Coulomb slip
+        let fnl = if overlap > 0.0 { kn[l] * overlap } else { 0.0 };
+        let trial = fs[l] - ks[l] * dus;
+        let mu = if roll { mu_r } else { mu_p };
+        let cap = mu * fnl.max(0.0);
+        let fs_lin = if trial.abs() > cap {
+            cap * trial.signum()
+        } else {
+            trial
+        };
+        // rolling moment
+        let mtrial = mr[l] - kroll[l] * dtheta;
+        let mcap = mur_r * rbar[l] * fnl.max(0.0);
+        let mr_roll = if mtrial.abs() > mcap {
+            mcap * mtrial.signum()
+        } else {
+            mtrial
+        };
+        // parallel bond
+        let fbn = kbn[l] * (dist - d0[l]);
+        let fbs_p = fbs[l] - kbs[l] * dus;
+        let mb_p = mb[l] - kbm[l] * dtheta;
+        let avg = fbn / area[l];
+        let sig_p = avg + mb_p.abs() * rb[l] / inertia[l];
+        let tau_p = fbs_p.abs() / area[l];
+        let fail_p = (sig_p > sp.sigma_c) | (tau_p > (sp.cohesion - avg * sp.tan_phi).max(0.0));
+        // flat joint
+        let fnj = kn[l] * (d0[l] - dist);
+        let fs_j = trial;
+        let sig_j = -fnj / area[l];
+        let fail_j = (sig_j.max(0.0) > sf.sigma_c)
+            | (fs_j.abs() / area[l] > (sf.cohesion - sig_j * sf.tan_phi).max(0.0));
+        scalar[l] = (kind[l] == 3) | undirected | (pb & fail_p) | (fj & fail_j);
+        // the lane's model
+        let fs_new = if fj { fs_j } else { fs_lin };
+        let mr_new = if roll { mr_roll } else { mr[l] };
+        let fbs_new = if pb { fbs_p } else { fbs[l] };
+        let mb_new = if pb { mb_p } else { mb[l] };
+        let fn_new = if fj { fnj } else { fnl };
+        let fbn_new = if pb { fbn } else { 0.0 };
+        let fnt = if pb { fnl - fbn } else { fn_new };
+        let fst = if pb { fs_lin + fbs_p } else { fs_new };
+        let mj = if pb {
+            mb_p
+        } else if roll {
+            mr_roll
+        } else {
+            0.0
+        };
+        let fx = nx * fnt + tx * fst;
+        let fy = ny * fnt + ty * fst;
+        let mom_j = (cjx * fy - cjy * fx) + mj;
+        let mom_i = (cix * (-fy) - ciy * (-fx)) - mj;
+        out[l] = if apart {
+            // not touching: no force, no memory
+            [0.0, 0.0, fbs_new, mb_new, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        } else {
+            [
+                fs_new, mr_new, fbs_new, mb_new, fn_new, fbn_new, fx, fy, mom_i, mom_j,
+            ]
+        };
+    }
+    let mut any = false;
+    for (l, c) in cs[..m].iter_mut().enumerate() {
+        if scalar[l] {
+            let s = k.pair(c.i as usize, c.j as usize);
+            c.evaluate(&s, dt, laws);
+            any |= c.failed.is_some();
+            continue;
+        }
+        let o = &out[l];
+        c.failed = None;
+        (c.fs, c.mr, c.fbs, c.mb) = (o[0], o[1], o[2], o[3]);
+        (c.fn_, c.fbn) = (o[4], o[5]);
+        c.force_j = Vec2::new(o[6], o[7]);
+        (c.mom_i, c.mom_j) = (o[8], o[9]);
     }
     any
 }
@@ -280,6 +459,112 @@ mod tests {
         for ((a, b), c) in scalar.iter().zip(&dispatched).zip(&lanes) {
             assert_eq!(bits(a), bits(b), "pair ({}, {})", a.i, a.j);
             assert_eq!(bits(a), bits(c), "pair ({}, {})", a.i, a.j);
+        }
+    }
+
+    /// Random pairs under the model's own laws (rolling, parallel bonds, flat joints; touching
+    /// or apart, sticking or slipping, some bonds failing): the blocks give the bits of
+    /// [`Contact::evaluate`], failures and the switch to the rolling model included.
+    #[test]
+    fn bonded_blocks_give_the_bits_of_the_scalar_laws() {
+        let laws = Laws::new(&Material::default());
+        let mut rng = Rng::new(11);
+        let n = 80;
+        let (mut pos, mut vel, mut omega, mut radius) = (vec![], vec![], vec![], vec![]);
+        for _ in 0..n {
+            pos.push(Vec2::new(rng.uniform() * 1.2e-3, rng.uniform() * 1.2e-3));
+            vel.push(Vec2::new(rng.uniform() - 0.5, rng.uniform() - 0.5));
+            omega.push(1e3 * (rng.uniform() - 0.5));
+            radius.push(1e-4 + 1e-4 * rng.uniform());
+        }
+        let k = Kinematics {
+            pos: &pos,
+            vel: &vel,
+            omega: &omega,
+            radius: &radius,
+        };
+        let kinds = [ContactType::SS, ContactType::SH, ContactType::HH];
+        let mut cs = Vec::new();
+        for i in 0..n {
+            for j in i + 1..n {
+                let d = (pos[i] - pos[j]).norm();
+                let (ri, rj) = (radius[i], radius[j]);
+                if d > 1.1 * (ri + rj) {
+                    continue;
+                }
+                let ct = kinds[rng.below(3)];
+                let mut c = Contact::new(i as u32, j as u32, ct, ri, rj, &laws);
+                if rng.uniform() < 0.6 {
+                    // installed a little apart from here, so that some bonds are loaded
+                    // past their strength
+                    c.install_bond(d * (1.0 + 0.08 * (rng.uniform() - 0.5)), ri, rj, &laws);
+                }
+                let scale = if c.model == Model::Rolling {
+                    1.0
+                } else {
+                    500.0
+                };
+                c.fs = scale * (rng.uniform() - 0.5);
+                c.mr = 1e-5 * (rng.uniform() - 0.5);
+                if c.model == Model::ParallelBond {
+                    c.fbs = 5000.0 * (rng.uniform() - 0.5);
+                    c.mb = 0.2 * (rng.uniform() - 0.5);
+                }
+                cs.push(c);
+            }
+        }
+        assert!(cs.len() > 4 * CONTACT_BLOCK, "{}", cs.len());
+        let dt = 1e-7;
+        let mut scalar = cs.clone();
+        for c in &mut scalar {
+            let s = k.pair(c.i as usize, c.j as usize);
+            c.evaluate(&s, dt, &laws);
+        }
+        let count = |f: &dyn Fn(&Contact) -> bool| scalar.iter().filter(|c| f(c)).count();
+        let failed = count(&|c| c.failed.is_some());
+        let apart = count(&|c| c.model == Model::Rolling && c.fn_ == 0.0);
+        let fj = count(&|c| c.model == Model::FlatJoint);
+        let pb = count(&|c| c.model == Model::ParallelBond);
+        let roll = scalar.len() - fj - pb;
+        assert!(
+            failed > 0 && failed < (fj + pb) / 2 && apart > 0 && fj > 0 && pb > 0 && roll > apart,
+            "{failed} {apart} {fj} {pb} {roll}"
+        );
+        let bits = |c: &Contact| {
+            [
+                c.fs,
+                c.mr,
+                c.fbs,
+                c.mb,
+                c.fn_,
+                c.fbn,
+                c.force_j.x,
+                c.force_j.y,
+                c.mom_i,
+                c.mom_j,
+                c.kn,
+                c.ks,
+                c.kroll,
+                c.kbn,
+                c.released,
+            ]
+            .map(f64::to_bits)
+        };
+        let mut dispatched = cs.clone();
+        let mut any = false;
+        for b in dispatched.chunks_mut(CONTACT_BLOCK) {
+            any |= evaluate_block(b, k, dt, &laws);
+        }
+        assert!(any);
+        let mut lanes = cs.clone();
+        for b in lanes.chunks_mut(CONTACT_BLOCK) {
+            bonded_block_lanes(b, k, dt, &laws);
+        }
+        for ((a, b), c) in scalar.iter().zip(&dispatched).zip(&lanes) {
+            for x in [b, c] {
+                assert_eq!(bits(a), bits(x), "pair ({}, {})", a.i, a.j);
+                assert_eq!((a.model, a.failed), (x.model, x.failed));
+            }
         }
     }
 }
