@@ -170,6 +170,157 @@ pub struct World {
     /// contact records (about 200 bytes each).
     #[serde(skip)]
     pair_out: Vec<PairOut>,
+    /// Each particle's first contact in contact order (`u32::MAX`: none), from the adjacency.
+    /// The parallel pass with its own scatter (`contact_pass_scatter`) adds a contact's force
+    /// straight to a particle whose first contact lies in the same stretch of contacts.
+    #[serde(skip)]
+    first_contact: Vec<u32>,
+}
+
+/// A slice written by several threads at disjoint indices (`World::contact_pass_scatter`).
+#[derive(Clone, Copy)]
+struct SharedSlice<T>(*mut T);
+// SAFETY: the users write disjoint elements from each thread and read none written by another
+unsafe impl<T> Send for SharedSlice<T> {}
+unsafe impl<T> Sync for SharedSlice<T> {}
+impl<T> SharedSlice<T> {
+    /// # Safety
+    /// `i` in bounds, and no other thread touching element `i` meanwhile.
+    #[allow(clippy::mut_from_ref)]
+    unsafe fn at(&self, i: usize) -> &mut T {
+        unsafe { &mut *self.0.add(i) }
+    }
+}
+
+/// The constants of one integration step.
+#[derive(Clone, Copy)]
+struct KickConsts {
+    alpha: f64,
+    visc: f64,
+    dtv: f64,
+    dt: f64,
+}
+
+/// One stretch of particles for [`integrate_chunk`].
+struct KickArgs<'a> {
+    x: &'a mut [Vec2],
+    v: &'a mut [Vec2],
+    w: &'a mut [f64],
+    th: &'a mut [f64],
+    f: &'a [Vec2],
+    m: &'a [f64],
+    im: &'a [f64],
+    ii: &'a [f64],
+    x0: &'a [Vec2],
+    c: KickConsts,
+}
+
+/// The leapfrog update of `World::integrate` (no energy tracking) over a stretch of
+/// particles, in blocks of 8 on lanes with no branch (AVX2 where the processor has it); the
+/// same operations as the scalar update, so the same bits. Returns the largest squared
+/// displacement from the reference positions.
+fn integrate_chunk(a: KickArgs) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor has AVX2 (checked just above)
+            return unsafe { integrate_chunk_avx2(a) };
+        }
+    }
+    integrate_chunk_lanes(a)
+}
+
+/// One particle's update (`World::integrate`'s, operation for operation); returns its
+/// squared displacement from `x0`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn kick(
+    c: &KickConsts,
+    f: Vec2,
+    m: f64,
+    im: f64,
+    ii: f64,
+    x0: Vec2,
+    x: &mut Vec2,
+    v: &mut Vec2,
+    w: &mut f64,
+    th: &mut f64,
+) -> f64 {
+    let mut fdx = f.x - c.alpha * f.x.abs() * sign0(v.x);
+    let mut fdy = f.y - c.alpha * f.y.abs() * sign0(v.y);
+    if c.visc != 0.0 {
+        fdx -= v.x * c.visc;
+        fdy -= v.y * c.visc;
+    }
+    let md = m - c.alpha * m.abs() * sign0(*w);
+    let km = c.dtv / im;
+    let vx = v.x + fdx * km;
+    let vy = v.y + fdy * km;
+    let wk = *w + md * (c.dtv / ii);
+    *v = Vec2::new(vx, vy);
+    *w = wk;
+    let xx = x.x + vx * c.dt;
+    let xy = x.y + vy * c.dt;
+    *x = Vec2::new(xx, xy);
+    *th += wk * c.dt;
+    let (dx, dy) = (xx - x0.x, xy - x0.y);
+    dx * dx + dy * dy
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn integrate_chunk_avx2(a: KickArgs) -> f64 {
+    integrate_chunk_lanes(a)
+}
+
+#[inline(always)]
+fn integrate_chunk_lanes(a: KickArgs) -> f64 {
+    let KickArgs {
+        x,
+        v,
+        w,
+        th,
+        f,
+        m,
+        im,
+        ii,
+        x0,
+        c,
+    } = a;
+    const L: usize = 8;
+    let n = x.len();
+    let mut mx = [0.0f64; L];
+    let full = n / L * L;
+    for b in (0..full).step_by(L) {
+        let r = b..b + L;
+        let (xs, vs, ws, ts) = (
+            &mut x[r.clone()],
+            &mut v[r.clone()],
+            &mut w[r.clone()],
+            &mut th[r.clone()],
+        );
+        let (fs, ms, ims, iis, x0s) = (
+            &f[r.clone()],
+            &m[r.clone()],
+            &im[r.clone()],
+            &ii[r.clone()],
+            &x0[r],
+        );
+        for l in 0..L {
+            let d2 = kick(
+                &c, fs[l], ms[l], ims[l], iis[l], x0s[l], &mut xs[l], &mut vs[l], &mut ws[l],
+                &mut ts[l],
+            );
+            mx[l] = mx[l].max(d2);
+        }
+    }
+    for k in full..n {
+        let d2 = kick(
+            &c, f[k], m[k], im[k], ii[k], x0[k], &mut x[k], &mut v[k], &mut w[k], &mut th[k],
+        );
+        mx[0] = mx[0].max(d2);
+    }
+    mx.iter().fold(0.0, |a, &b| a.max(b))
 }
 
 /// What the gather takes from one contact.
@@ -210,6 +361,7 @@ impl World {
             wall_near: Vec::new(),
             wall_axis_near: Default::default(),
             pair_out: Vec::new(),
+            first_contact: Vec::new(),
             needs_rebuild: true,
             track_energy: false,
             kinetic_full: 0.0,
@@ -331,6 +483,7 @@ impl World {
         }
         self.adj_start = start;
         self.adj = adj;
+        self.set_first_contacts();
         self.wall_near = self
             .walls
             .iter()
@@ -517,9 +670,27 @@ impl World {
             self.times.contact_forces += lap(&mut t);
             self.finish_cycle(false);
         } else {
-            self.contact_phase();
-            self.finish_cycle(true);
+            if self.needs_rebuild {
+                self.rebuild();
+            }
+            let mut t = std::time::Instant::now();
+            self.contact_pass_scatter(self.dt);
+            self.times.contact_forces += lap(&mut t);
+            self.finish_cycle(false);
         }
+    }
+
+    fn set_first_contacts(&mut self) {
+        let n = self.p.len();
+        self.first_contact.clear();
+        self.first_contact.extend((0..n).map(|p| {
+            let (a, b) = (self.adj_start[p] as usize, self.adj_start[p + 1] as usize);
+            if a < b {
+                self.adj[a] >> 1
+            } else {
+                u32::MAX
+            }
+        }));
     }
 
     /// The first part of a cycle on several threads: the contact pass at the current
@@ -627,6 +798,90 @@ impl World {
                 }
             });
         self.record_failures(any_failed.into_inner());
+    }
+
+    /// The contact pass on several threads with the particles' forces summed in it, so that
+    /// no gather pass follows. The contacts are cut into one stretch a thread. A contact's
+    /// force goes straight to a particle whose first contact lies in the contact's own stretch
+    /// (that stretch then holds the particle's first contributions, and only that thread
+    /// writes it); the others are kept in a list, and the lists are applied after the pass in
+    /// stretch order. Every particle's force is then its external force plus its contacts'
+    /// in contact order, as the fused one-thread pass sums it: the same bits at any thread
+    /// count.
+    fn contact_pass_scatter(&mut self, dt: f64) {
+        if self.first_contact.len() != self.p.len() {
+            self.set_first_contacts();
+        }
+        let p = &mut self.p;
+        let laws = &self.laws;
+        p.force.copy_from_slice(&p.ext_force);
+        p.moment.fill(0.0);
+        let k = Kinematics {
+            pos: &p.pos,
+            vel: &p.vel,
+            omega: &p.omega,
+            radius: &p.radius,
+        };
+        let force = SharedSlice(p.force.as_mut_ptr());
+        let moment = SharedSlice(p.moment.as_mut_ptr());
+        let first = &self.first_contact;
+        let n = self.contacts.len();
+        let per = n
+            .div_ceil(rayon::current_num_threads().max(1))
+            .next_multiple_of(CONTACT_BLOCK)
+            .max(CONTACT_BLOCK);
+        let stretches: Vec<(bool, Vec<u32>)> = self
+            .contacts
+            .par_chunks_mut(per)
+            .enumerate()
+            .map(|(s, stretch)| {
+                let lo = s * per;
+                let mut later = Vec::new();
+                let mut any = false;
+                for (b, block) in stretch.chunks_mut(CONTACT_BLOCK).enumerate() {
+                    any |= evaluate_block(block, k, dt, laws);
+                    for (o, c) in block.iter().enumerate() {
+                        let e = ((lo + b * CONTACT_BLOCK + o) as u32) << 1;
+                        let (i, j) = (c.i as usize, c.j as usize);
+                        // SAFETY: particle i's first contact lies in this stretch, so no
+                        // other thread writes it during the pass (see above)
+                        if first[i] as usize >= lo {
+                            unsafe {
+                                *force.at(i) -= c.force_j;
+                                *moment.at(i) += c.mom_i;
+                            }
+                        } else {
+                            later.push(e);
+                        }
+                        if first[j] as usize >= lo {
+                            // SAFETY: as for i
+                            unsafe {
+                                *force.at(j) += c.force_j;
+                                *moment.at(j) += c.mom_j;
+                            }
+                        } else {
+                            later.push(e | 1);
+                        }
+                    }
+                }
+                (any, later)
+            })
+            .collect();
+        let mut any_failed = false;
+        for (any, later) in &stretches {
+            any_failed |= any;
+            for &e in later {
+                let c = &self.contacts[(e >> 1) as usize];
+                if e & 1 == 1 {
+                    p.force[c.j as usize] += c.force_j;
+                    p.moment[c.j as usize] += c.mom_j;
+                } else {
+                    p.force[c.i as usize] -= c.force_j;
+                    p.moment[c.i as usize] += c.mom_i;
+                }
+            }
+        }
+        self.record_failures(any_failed);
     }
 
     /// The failures of the last contact pass, in contact order.
@@ -889,6 +1144,41 @@ impl World {
             };
             ((*x - ref_pos[i]).norm2(), ke)
         };
+        if !track {
+            // the same update on lanes (max is exact in any order)
+            let c = KickConsts {
+                alpha,
+                visc,
+                dtv,
+                dt,
+            };
+            let (force, moment, imass, iinertia) = (&p.force, &p.moment, &p.imass, &p.iinertia);
+            const CH: usize = 512;
+            return p
+                .pos
+                .par_chunks_mut(CH)
+                .zip(p.vel.par_chunks_mut(CH))
+                .zip(p.omega.par_chunks_mut(CH))
+                .zip(p.theta.par_chunks_mut(CH))
+                .enumerate()
+                .map(|(b, (((x, v), w), th))| {
+                    let r = b * CH..b * CH + x.len();
+                    integrate_chunk(KickArgs {
+                        x,
+                        v,
+                        w,
+                        th,
+                        f: &force[r.clone()],
+                        m: &moment[r.clone()],
+                        im: &imass[r.clone()],
+                        ii: &iinertia[r.clone()],
+                        x0: &ref_pos[r],
+                        c,
+                    })
+                })
+                .reduce(|| 0.0, f64::max)
+                .sqrt();
+        }
         let iter = p
             .pos
             .par_iter_mut()
