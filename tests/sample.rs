@@ -49,8 +49,9 @@ fn sample_radii_within_bounds() {
     }
 }
 
-/// The same parameters and seed give the same state, bit for bit, on 1 and 2 threads,
-/// through preparation and loading.
+/// The same parameters and seed give the same state, bit for bit, on 1, 2 and 3 threads,
+/// through preparation and loading to the first bond failures (3 threads: the contact pass's stretches then end at other
+/// contacts, and more of each stretch's contributions wait for the ordered pass after it).
 #[test]
 fn same_state_hash_on_one_and_two_threads() {
     let run = |threads: usize| {
@@ -70,14 +71,18 @@ fn same_state_hash_on_one_and_two_threads() {
         .unwrap();
         assert_eq!(sim.threads(), threads);
         let h0 = sim.state_hash();
-        sim.advance(3000).unwrap();
+        sim.advance(30000).unwrap();
         (h0, sim.state_hash(), sim.summary().cracks)
     };
     let a = run(1);
-    let b = run(2);
-    assert_eq!(a.0, b.0, "prepared samples differ");
-    assert_eq!(a.1, b.1, "states after loading differ");
-    assert_eq!(a.2, b.2);
+    for threads in [2, 3] {
+        let b = run(threads);
+        assert_eq!(a.0, b.0, "prepared samples differ ({threads} threads)");
+        assert_eq!(a.1, b.1, "states after loading differ ({threads} threads)");
+        assert_eq!(a.2, b.2);
+    }
+    // the loading has broken bonds, so the failure path ran too
+    assert!(a.2.total > 0, "{:?}", a.2);
 }
 
 /// Removing the hole takes out exactly the disks whose centre lies inside it, with their
