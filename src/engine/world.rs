@@ -659,25 +659,20 @@ impl World {
 
     /// One cycle of length `self.dt`.
     pub fn step(&mut self) {
-        if rayon::current_num_threads() == 1 {
-            if self.needs_rebuild {
-                self.rebuild();
-            }
-            // one thread: each contact's force is added to its particles as it is made (the
-            // same sums in the same order as the gather's, so the same numbers)
-            let mut t = std::time::Instant::now();
-            self.contact_pass_fused(self.dt);
-            self.times.contact_forces += lap(&mut t);
-            self.finish_cycle(false);
-        } else {
-            if self.needs_rebuild {
-                self.rebuild();
-            }
-            let mut t = std::time::Instant::now();
-            self.contact_pass_scatter(self.dt);
-            self.times.contact_forces += lap(&mut t);
-            self.finish_cycle(false);
+        if self.needs_rebuild {
+            self.rebuild();
         }
+        // each contact's force is added to its particles in the pass that makes it (the same
+        // sums in the same order as the gather's, so the same numbers): in one loop on one
+        // thread, by stretches of contacts on several
+        let mut t = std::time::Instant::now();
+        if rayon::current_num_threads() == 1 {
+            self.contact_pass_fused(self.dt);
+        } else {
+            self.contact_pass_scatter(self.dt);
+        }
+        self.times.contact_forces += lap(&mut t);
+        self.finish_cycle(false);
     }
 
     fn set_first_contacts(&mut self) {
@@ -744,17 +739,8 @@ impl World {
     /// (its adjacency lists each particle's contacts in contact order), so both paths give the
     /// same bits.
     fn contact_pass_fused(&mut self, dt: f64) {
-        let p = &mut self.p;
         let laws = &self.laws;
-        p.force.copy_from_slice(&p.ext_force);
-        p.moment.fill(0.0);
-        let k = Kinematics {
-            pos: &p.pos,
-            vel: &p.vel,
-            omega: &p.omega,
-            radius: &p.radius,
-        };
-        let (force, moment) = (&mut p.force, &mut p.moment);
+        let (k, force, moment) = self.p.contact_pass_arrays();
         let mut any_failed = false;
         for b in self.contacts.chunks_mut(CONTACT_BLOCK) {
             any_failed |= evaluate_block(b, k, dt, laws);
@@ -812,18 +798,12 @@ impl World {
         if self.first_contact.len() != self.p.len() {
             self.set_first_contacts();
         }
-        let p = &mut self.p;
         let laws = &self.laws;
-        p.force.copy_from_slice(&p.ext_force);
-        p.moment.fill(0.0);
-        let k = Kinematics {
-            pos: &p.pos,
-            vel: &p.vel,
-            omega: &p.omega,
-            radius: &p.radius,
-        };
-        let force = SharedSlice(p.force.as_mut_ptr());
-        let moment = SharedSlice(p.moment.as_mut_ptr());
+        let (k, force, moment) = self.p.contact_pass_arrays();
+        let (force, moment) = (
+            SharedSlice(force.as_mut_ptr()),
+            SharedSlice(moment.as_mut_ptr()),
+        );
         let first = &self.first_contact;
         let n = self.contacts.len();
         let per = n
@@ -873,11 +853,11 @@ impl World {
             for &e in later {
                 let c = &self.contacts[(e >> 1) as usize];
                 if e & 1 == 1 {
-                    p.force[c.j as usize] += c.force_j;
-                    p.moment[c.j as usize] += c.mom_j;
+                    self.p.force[c.j as usize] += c.force_j;
+                    self.p.moment[c.j as usize] += c.mom_j;
                 } else {
-                    p.force[c.i as usize] -= c.force_j;
-                    p.moment[c.i as usize] += c.mom_i;
+                    self.p.force[c.i as usize] -= c.force_j;
+                    self.p.moment[c.i as usize] += c.mom_i;
                 }
             }
         }

@@ -372,6 +372,53 @@ mod tests {
     use crate::model::contact::ContactType;
     use crate::params::Material;
 
+    /// The contacts evaluated one at a time by [`Contact::evaluate`].
+    fn evaluated_one_by_one(cs: &[Contact], k: Kinematics, dt: f64, laws: &Laws) -> Vec<Contact> {
+        let mut out = cs.to_vec();
+        for c in &mut out {
+            let s = k.pair(c.i as usize, c.j as usize);
+            c.evaluate(&s, dt, laws);
+        }
+        out
+    }
+
+    /// Disks for the tests.
+    struct Disks {
+        pos: Vec<Vec2>,
+        vel: Vec<Vec2>,
+        omega: Vec<f64>,
+        radius: Vec<f64>,
+    }
+
+    impl Disks {
+        fn kinematics(&self) -> Kinematics<'_> {
+            Kinematics {
+                pos: &self.pos,
+                vel: &self.vel,
+                omega: &self.omega,
+                radius: &self.radius,
+            }
+        }
+    }
+
+    /// `n` disks of radius 0.1-0.2 mm at random in a square of side `side`, with random
+    /// velocities (up to 0.5 m/s) and spins (up to 500 1/s).
+    fn random_disks(rng: &mut Rng, n: usize, side: f64) -> Disks {
+        let (mut pos, mut vel, mut omega, mut radius) = (vec![], vec![], vec![], vec![]);
+        for _ in 0..n {
+            pos.push(Vec2::new(rng.uniform() * side, rng.uniform() * side));
+            vel.push(Vec2::new(rng.uniform() - 0.5, rng.uniform() - 0.5));
+            omega.push(1e3 * (rng.uniform() - 0.5));
+            radius.push(1e-4 + 1e-4 * rng.uniform());
+        }
+        Disks {
+            pos,
+            vel,
+            omega,
+            radius,
+        }
+    }
+
     /// Random pairs, touching or not, sliding or sticking, bonded or not: the blocks (on
     /// lanes and, where the processor has it, AVX2) give the bits of the scalar law.
     #[test]
@@ -387,22 +434,9 @@ mod tests {
         laws.hooke = Some(law);
         let mut rng = Rng::new(7);
         let n = 64;
-        let mut pos = Vec::new();
-        let mut vel = Vec::new();
-        let mut omega = Vec::new();
-        let mut radius = Vec::new();
-        for _ in 0..n {
-            pos.push(Vec2::new(rng.uniform() * 1e-3, rng.uniform() * 1e-3));
-            vel.push(Vec2::new(rng.uniform() - 0.5, rng.uniform() - 0.5));
-            omega.push(1e3 * (rng.uniform() - 0.5));
-            radius.push(1e-4 + 1e-4 * rng.uniform());
-        }
-        let k = Kinematics {
-            pos: &pos,
-            vel: &vel,
-            omega: &omega,
-            radius: &radius,
-        };
+        let disks = random_disks(&mut rng, n, 1e-3);
+        let k = disks.kinematics();
+        let (pos, radius) = (&disks.pos, &disks.radius);
         let mut cs = Vec::new();
         for i in 0..n {
             for j in i + 1..n {
@@ -428,11 +462,7 @@ mod tests {
         }
         assert!(cs.len() > 3 * CONTACT_BLOCK, "{}", cs.len());
         let dt = 1e-7;
-        let mut scalar = cs.clone();
-        for c in &mut scalar {
-            let s = k.pair(c.i as usize, c.j as usize);
-            c.evaluate(&s, dt, &laws);
-        }
+        let scalar = evaluated_one_by_one(&cs, k, dt, &laws);
         let touching = scalar.iter().filter(|c| c.fn_ != 0.0).count();
         assert!(touching > 0 && touching < scalar.len(), "{touching}");
         let bits = |c: &Contact| {
@@ -470,19 +500,9 @@ mod tests {
         let laws = Laws::new(&Material::default());
         let mut rng = Rng::new(11);
         let n = 80;
-        let (mut pos, mut vel, mut omega, mut radius) = (vec![], vec![], vec![], vec![]);
-        for _ in 0..n {
-            pos.push(Vec2::new(rng.uniform() * 1.2e-3, rng.uniform() * 1.2e-3));
-            vel.push(Vec2::new(rng.uniform() - 0.5, rng.uniform() - 0.5));
-            omega.push(1e3 * (rng.uniform() - 0.5));
-            radius.push(1e-4 + 1e-4 * rng.uniform());
-        }
-        let k = Kinematics {
-            pos: &pos,
-            vel: &vel,
-            omega: &omega,
-            radius: &radius,
-        };
+        let disks = random_disks(&mut rng, n, 1.2e-3);
+        let k = disks.kinematics();
+        let (pos, radius) = (&disks.pos, &disks.radius);
         let kinds = [ContactType::SS, ContactType::SH, ContactType::HH];
         let mut cs = Vec::new();
         for i in 0..n {
@@ -515,11 +535,7 @@ mod tests {
         }
         assert!(cs.len() > 4 * CONTACT_BLOCK, "{}", cs.len());
         let dt = 1e-7;
-        let mut scalar = cs.clone();
-        for c in &mut scalar {
-            let s = k.pair(c.i as usize, c.j as usize);
-            c.evaluate(&s, dt, &laws);
-        }
+        let scalar = evaluated_one_by_one(&cs, k, dt, &laws);
         let count = |f: &dyn Fn(&Contact) -> bool| scalar.iter().filter(|c| f(c)).count();
         let failed = count(&|c| c.failed.is_some());
         let apart = count(&|c| c.model == Model::Rolling && c.fn_ == 0.0);

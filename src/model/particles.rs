@@ -1,5 +1,6 @@
 //! Particles as a structure of arrays.
 
+use super::block::Kinematics;
 use crate::math::Vec2;
 use serde::{Deserialize, Serialize};
 
@@ -69,6 +70,19 @@ impl Particles {
         self.iinertia[i] = self.inertia[i];
     }
     /// Make the transient buffers match the particle count (after deserialisation).
+    /// What the contact pass needs: the kinematics it reads, and the forces and moments it
+    /// sums into, set first to the external forces and zero.
+    pub fn contact_pass_arrays(&mut self) -> (Kinematics<'_>, &mut [Vec2], &mut [f64]) {
+        self.force.copy_from_slice(&self.ext_force);
+        self.moment.fill(0.0);
+        let k = Kinematics {
+            pos: &self.pos,
+            vel: &self.vel,
+            omega: &self.omega,
+            radius: &self.radius,
+        };
+        (k, &mut self.force, &mut self.moment)
+    }
     pub fn ensure_buffers(&mut self) {
         let n = self.len();
         self.force.resize(n, Vec2::ZERO);
