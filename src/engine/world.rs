@@ -179,16 +179,28 @@ pub struct World {
 
 /// A slice written by several threads at disjoint indices (`World::contact_pass_scatter`).
 #[derive(Clone, Copy)]
-struct SharedSlice<T>(*mut T);
+struct SharedSlice<T> {
+    ptr: *mut T,
+    len: usize,
+}
 // SAFETY: the users write disjoint elements from each thread and read none written by another
 unsafe impl<T> Send for SharedSlice<T> {}
 unsafe impl<T> Sync for SharedSlice<T> {}
 impl<T> SharedSlice<T> {
+    fn new(s: &mut [T]) -> Self {
+        SharedSlice {
+            ptr: s.as_mut_ptr(),
+            len: s.len(),
+        }
+    }
+    /// Element `i` (bounds-checked).
+    ///
     /// # Safety
-    /// `i` in bounds, and no other thread touching element `i` meanwhile.
+    /// No other thread touches element `i` while the reference lives.
     #[allow(clippy::mut_from_ref)]
     unsafe fn at(&self, i: usize) -> &mut T {
-        unsafe { &mut *self.0.add(i) }
+        assert!(i < self.len);
+        unsafe { &mut *self.ptr.add(i) }
     }
 }
 
@@ -800,10 +812,7 @@ impl World {
         }
         let laws = &self.laws;
         let (k, force, moment) = self.p.contact_pass_arrays();
-        let (force, moment) = (
-            SharedSlice(force.as_mut_ptr()),
-            SharedSlice(moment.as_mut_ptr()),
-        );
+        let (force, moment) = (SharedSlice::new(force), SharedSlice::new(moment));
         let first = &self.first_contact;
         let n = self.contacts.len();
         let per = n
@@ -821,8 +830,13 @@ impl World {
                 for (b, block) in stretch.chunks_mut(CONTACT_BLOCK).enumerate() {
                     any |= evaluate_block(block, k, dt, laws);
                     for (o, c) in block.iter().enumerate() {
-                        let e = ((lo + b * CONTACT_BLOCK + o) as u32) << 1;
+                        let kc = lo + b * CONTACT_BLOCK + o;
+                        let e = (kc as u32) << 1;
                         let (i, j) = (c.i as usize, c.j as usize);
+                        // a particle's first contact comes no later than any of its contacts;
+                        // checked, so that the writes below stay race-free even if the
+                        // adjacency were wrong (first[i] lies in exactly one stretch)
+                        assert!(first[i] as usize <= kc && first[j] as usize <= kc);
                         // SAFETY: particle i's first contact lies in this stretch, so no
                         // other thread writes it during the pass (see above)
                         if first[i] as usize >= lo {
