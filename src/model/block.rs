@@ -32,7 +32,7 @@ pub struct Kinematics<'a> {
 
 impl Kinematics<'_> {
     /// The kinematics of particles i and j.
-    #[inline]
+    #[inline(always)]
     pub fn pair(&self, i: usize, j: usize) -> PairState {
         PairState {
             xi: self.pos[i],
