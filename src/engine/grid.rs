@@ -41,35 +41,41 @@ pub fn neighbour_pairs(pos: &[Vec2], radius: &[f64], cutoff: f64) -> Vec<(u32, u
         items[fill[c] as usize] = i as u32;
         fill[c] += 1;
     }
-    let per: Vec<Vec<u32>> = (0..n)
+    // particles in ranges, each range's pairs in one vector (i ascending, each i's partners
+    // sorted), joined in range order: the pairs sorted by (i, j) with no allocation per
+    // particle
+    const RANGE: usize = 256;
+    let per: Vec<Vec<(u32, u32)>> = (0..n.div_ceil(RANGE))
         .into_par_iter()
-        .with_min_len(256)
-        .map(|i| {
-            let (cx, cy) = cells[i];
-            let mut out = Vec::new();
-            let pi = pos[i];
-            let ri = radius[i];
-            for yy in cy.saturating_sub(1)..=(cy + 1).min(ny - 1) {
-                for xx in cx.saturating_sub(1)..=(cx + 1).min(nx - 1) {
-                    let c = yy * nx + xx;
-                    for &j in &items[start[c] as usize..start[c + 1] as usize] {
-                        if (j as usize) <= i {
-                            continue;
-                        }
-                        let lim = ri + radius[j as usize] + cutoff;
-                        if (pos[j as usize] - pi).norm2() < lim * lim {
-                            out.push(j);
+        .map(|r| {
+            let mut out: Vec<(u32, u32)> = Vec::with_capacity(4 * RANGE);
+            for i in r * RANGE..((r + 1) * RANGE).min(n) {
+                let (cx, cy) = cells[i];
+                let from = out.len();
+                let pi = pos[i];
+                let ri = radius[i];
+                for yy in cy.saturating_sub(1)..=(cy + 1).min(ny - 1) {
+                    for xx in cx.saturating_sub(1)..=(cx + 1).min(nx - 1) {
+                        let c = yy * nx + xx;
+                        for &j in &items[start[c] as usize..start[c + 1] as usize] {
+                            if (j as usize) <= i {
+                                continue;
+                            }
+                            let lim = ri + radius[j as usize] + cutoff;
+                            if (pos[j as usize] - pi).norm2() < lim * lim {
+                                out.push((i as u32, j));
+                            }
                         }
                     }
                 }
+                out[from..].sort_unstable();
             }
-            out.sort_unstable();
             out
         })
         .collect();
     let mut pairs = Vec::with_capacity(per.iter().map(|v| v.len()).sum());
-    for (i, v) in per.into_iter().enumerate() {
-        pairs.extend(v.into_iter().map(|j| (i as u32, j)));
+    for v in per {
+        pairs.extend_from_slice(&v);
     }
     pairs
 }
