@@ -170,14 +170,9 @@ pub struct World {
     /// contact records (about 200 bytes each).
     #[serde(skip)]
     pair_out: Vec<PairOut>,
-    /// Each particle's first contact in contact order (`u32::MAX`: none), from the adjacency.
-    /// The parallel pass with its own scatter (`contact_pass_scatter`) adds a contact's force
-    /// straight to a particle whose first contact lies in the same stretch of contacts.
-    #[serde(skip)]
-    first_contact: Vec<u32>,
 }
 
-/// A slice written by several threads at disjoint indices (`World::contact_pass_scatter`).
+/// A slice written by several threads at disjoint indices (`World::contact_pass_summed`).
 #[derive(Clone, Copy)]
 struct SharedSlice<T> {
     ptr: *mut T,
@@ -373,7 +368,6 @@ impl World {
             wall_near: Vec::new(),
             wall_axis_near: Default::default(),
             pair_out: Vec::new(),
-            first_contact: Vec::new(),
             needs_rebuild: true,
             track_energy: false,
             kinetic_full: 0.0,
@@ -495,7 +489,6 @@ impl World {
         }
         self.adj_start = start;
         self.adj = adj;
-        self.set_first_contacts();
         self.wall_near = self
             .walls
             .iter()
@@ -676,28 +669,16 @@ impl World {
         }
         // each contact's force is added to its particles in the pass that makes it (the same
         // sums in the same order as the gather's, so the same numbers): in one loop on one
-        // thread, by stretches of contacts on several
+        // thread (measured 5-8 % faster there than the stretches' pass with one stretch), by
+        // stretches of contacts on several
         let mut t = std::time::Instant::now();
         if rayon::current_num_threads() == 1 {
             self.contact_pass_fused(self.dt);
         } else {
-            self.contact_pass_scatter(self.dt);
+            self.contact_pass_summed(self.dt);
         }
         self.times.contact_forces += lap(&mut t);
         self.finish_cycle(false);
-    }
-
-    fn set_first_contacts(&mut self) {
-        let n = self.p.len();
-        self.first_contact.clear();
-        self.first_contact.extend((0..n).map(|p| {
-            let (a, b) = (self.adj_start[p] as usize, self.adj_start[p + 1] as usize);
-            if a < b {
-                self.adj[a] >> 1
-            } else {
-                u32::MAX
-            }
-        }));
     }
 
     /// The first part of a cycle on several threads: the contact pass at the current
@@ -715,7 +696,7 @@ impl World {
     }
 
     /// The rest of a cycle after the contact pass: the particles' forces gathered from the
-    /// contacts' (when `gather`; the fused one-thread pass has summed them already), the
+    /// contacts' (when `gather`; `Self::step`'s pass has summed them already), the
     /// walls, the servo, the integration and the rebuild criterion.
     pub fn finish_cycle(&mut self, gather: bool) {
         let dt = self.dt;
@@ -746,10 +727,7 @@ impl World {
         }
     }
 
-    /// The contact pass and the gather in one serial loop: particle i's force starts at its
-    /// external force and takes its contacts' in contact order, as [`Self::gather`] sums them
-    /// (its adjacency lists each particle's contacts in contact order), so both paths give the
-    /// same bits.
+    /// [`Self::contact_pass_summed`] on one thread, as one serial loop.
     fn contact_pass_fused(&mut self, dt: f64) {
         let laws = &self.laws;
         let (k, force, moment) = self.p.contact_pass_arrays();
@@ -768,14 +746,8 @@ impl World {
     }
 
     fn contact_pass(&mut self, dt: f64) {
-        let p = &self.p;
         let laws = &self.laws;
-        let k = Kinematics {
-            pos: &p.pos,
-            vel: &p.vel,
-            omega: &p.omega,
-            radius: &p.radius,
-        };
+        let k = Kinematics::of(&self.p);
         let any_failed = std::sync::atomic::AtomicBool::new(false);
         self.pair_out
             .resize(self.contacts.len(), PairOut::default());
@@ -798,22 +770,20 @@ impl World {
         self.record_failures(any_failed.into_inner());
     }
 
-    /// The contact pass on several threads with the particles' forces summed in it, so that
-    /// no gather pass follows. The contacts are cut into one stretch a thread. A contact's
-    /// force goes straight to a particle whose first contact lies in the contact's own stretch
-    /// (that stretch then holds the particle's first contributions, and only that thread
-    /// writes it); the others are kept in a list, and the lists are applied after the pass in
-    /// stretch order. Every particle's force is then its external force plus its contacts'
-    /// in contact order, as the fused one-thread pass sums it: the same bits at any thread
-    /// count.
-    fn contact_pass_scatter(&mut self, dt: f64) {
-        if self.first_contact.len() != self.p.len() {
-            self.set_first_contacts();
-        }
+    /// The contact pass with the particles' forces summed in it, so that no gather pass
+    /// follows. The contacts are cut into one stretch a thread. A
+    /// contact's force goes straight to a particle whose first contact (the head of its
+    /// adjacency list) lies in the contact's own stretch: that stretch then holds the
+    /// particle's first contributions, and only that thread writes it. The others are kept in
+    /// a list, and the lists are applied after the pass in stretch order. Every particle's
+    /// force is then its external force plus its contacts' in contact order, as
+    /// [`Self::gather`] sums them: the same bits at any thread count.
+    fn contact_pass_summed(&mut self, dt: f64) {
         let laws = &self.laws;
+        let (adj, start) = (&self.adj, &self.adj_start);
+        let first = |p: usize| (adj[start[p] as usize] >> 1) as usize;
         let (k, force, moment) = self.p.contact_pass_arrays();
         let (force, moment) = (SharedSlice::new(force), SharedSlice::new(moment));
-        let first = &self.first_contact;
         let n = self.contacts.len();
         let per = n
             .div_ceil(rayon::current_num_threads().max(1))
@@ -833,13 +803,14 @@ impl World {
                         let kc = lo + b * CONTACT_BLOCK + o;
                         let e = (kc as u32) << 1;
                         let (i, j) = (c.i as usize, c.j as usize);
+                        let (fi, fj) = (first(i), first(j));
                         // a particle's first contact comes no later than any of its contacts;
                         // checked, so that the writes below stay race-free even if the
-                        // adjacency were wrong (first[i] lies in exactly one stretch)
-                        assert!(first[i] as usize <= kc && first[j] as usize <= kc);
+                        // adjacency were wrong (first(i) lies in exactly one stretch)
+                        assert!(fi <= kc && fj <= kc);
                         // SAFETY: particle i's first contact lies in this stretch, so no
                         // other thread writes it during the pass (see above)
-                        if first[i] as usize >= lo {
+                        if fi >= lo {
                             unsafe {
                                 *force.at(i) -= c.force_j;
                                 *moment.at(i) += c.mom_i;
@@ -847,7 +818,7 @@ impl World {
                         } else {
                             later.push(e);
                         }
-                        if first[j] as usize >= lo {
+                        if fj >= lo {
                             // SAFETY: as for i
                             unsafe {
                                 *force.at(j) += c.force_j;
@@ -1109,94 +1080,65 @@ impl World {
         } else {
             dt
         };
-        let track = self.track_energy;
         let p = &mut self.p;
         let ref_pos = &self.ref_pos;
-        let update = |i: usize, x: &mut Vec2, v: &mut Vec2, w: &mut f64, th: &mut f64| {
-            let f = p.force[i];
-            let m = p.moment[i];
-            let mut fd = Vec2::new(
-                f.x - alpha * f.x.abs() * sign0(v.x),
-                f.y - alpha * f.y.abs() * sign0(v.y),
-            );
-            if visc != 0.0 {
-                fd -= *v * visc;
-            }
-            let md = m - alpha * m.abs() * sign0(*w);
-            let v_old = *v;
-            let w_old = *w;
-            *v += fd * (dtv / p.imass[i]);
-            *w += md * (dtv / p.iinertia[i]);
-            *x += *v * dt;
-            *th += *w * dt;
-            let ke = if track {
-                let vm = (v_old + *v) * 0.5;
-                let wm = 0.5 * (w_old + *w);
-                0.5 * p.imass[i] * vm.norm2() + 0.5 * p.iinertia[i] * wm * wm
-            } else {
-                0.0
-            };
-            ((*x - ref_pos[i]).norm2(), ke)
+        let c = KickConsts {
+            alpha,
+            visc,
+            dtv,
+            dt,
         };
-        if !track {
-            // the same update on lanes (max is exact in any order)
-            let c = KickConsts {
-                alpha,
-                visc,
-                dtv,
-                dt,
-            };
-            let (force, moment, imass, iinertia) = (&p.force, &p.moment, &p.imass, &p.iinertia);
-            const CH: usize = 512;
-            return p
-                .pos
-                .par_chunks_mut(CH)
-                .zip(p.vel.par_chunks_mut(CH))
-                .zip(p.omega.par_chunks_mut(CH))
-                .zip(p.theta.par_chunks_mut(CH))
-                .enumerate()
-                .map(|(b, (((x, v), w), th))| {
-                    let r = b * CH..b * CH + x.len();
-                    integrate_chunk(KickArgs {
-                        x,
-                        v,
-                        w,
-                        th,
-                        f: &force[r.clone()],
-                        m: &moment[r.clone()],
-                        im: &imass[r.clone()],
-                        ii: &iinertia[r.clone()],
-                        x0: &ref_pos[r],
-                        c,
-                    })
-                })
-                .reduce(|| 0.0, f64::max)
-                .sqrt();
-        }
-        let iter = p
-            .pos
-            .par_iter_mut()
-            .zip(p.vel.par_iter_mut())
-            .zip(p.omega.par_iter_mut())
-            .zip(p.theta.par_iter_mut())
-            .enumerate()
-            .with_min_len(512)
-            .map(|(i, (((x, v), w), th))| update(i, x, v, w, th));
-        if track {
-            // the energy is summed in particle order, so it does not depend on the threads
-            let res: Vec<(f64, f64)> = iter.collect();
-            let mut maxd2 = 0.0f64;
-            let mut ke = 0.0;
-            for (d2, e) in res {
+        if self.track_energy {
+            // particle by particle, the energy summed in particle order (so it does not
+            // depend on the threads); max is exact in any order
+            let (mut maxd2, mut ke) = (0.0f64, 0.0);
+            for (i, &x0) in ref_pos.iter().enumerate().take(p.len()) {
+                let (v_old, w_old) = (p.vel[i], p.omega[i]);
+                let d2 = kick(
+                    &c,
+                    p.force[i],
+                    p.moment[i],
+                    p.imass[i],
+                    p.iinertia[i],
+                    x0,
+                    &mut p.pos[i],
+                    &mut p.vel[i],
+                    &mut p.omega[i],
+                    &mut p.theta[i],
+                );
                 maxd2 = maxd2.max(d2);
-                ke += e;
+                let vm = (v_old + p.vel[i]) * 0.5;
+                let wm = 0.5 * (w_old + p.omega[i]);
+                ke += 0.5 * p.imass[i] * vm.norm2() + 0.5 * p.iinertia[i] * wm * wm;
             }
             self.kinetic_full = ke;
-            maxd2.sqrt()
-        } else {
-            // max is exact in any order
-            iter.map(|(d2, _)| d2).reduce(|| 0.0, f64::max).sqrt()
+            return maxd2.sqrt();
         }
+        let (force, moment, imass, iinertia) = (&p.force, &p.moment, &p.imass, &p.iinertia);
+        const CH: usize = 512;
+        p.pos
+            .par_chunks_mut(CH)
+            .zip(p.vel.par_chunks_mut(CH))
+            .zip(p.omega.par_chunks_mut(CH))
+            .zip(p.theta.par_chunks_mut(CH))
+            .enumerate()
+            .map(|(b, (((x, v), w), th))| {
+                let r = b * CH..b * CH + x.len();
+                integrate_chunk(KickArgs {
+                    x,
+                    v,
+                    w,
+                    th,
+                    f: &force[r.clone()],
+                    m: &moment[r.clone()],
+                    im: &imass[r.clone()],
+                    ii: &iinertia[r.clone()],
+                    x0: &ref_pos[r],
+                    c,
+                })
+            })
+            .reduce(|| 0.0, f64::max)
+            .sqrt()
     }
 
     /// Strain energy in all contacts and walls at the last evaluation.

@@ -1026,24 +1026,23 @@ mod tests {
         let (mut hp, mut hd, mut lens) =
             (vec![Vec2::ZERO; 2 * np], vec![0.0; 2 * np], vec![0.0; np]);
         let (mut hp2, mut hd2, mut lens2) = (hp.clone(), hd.clone(), lens.clone());
-        for (k, c) in pairs.chunks(PAIR_BLOCK).enumerate() {
-            let (a, b) = (k * PAIR_BLOCK, k * PAIR_BLOCK + c.len());
-            pair_block(PairArgs {
-                pairs: c,
-                pos: &pos,
-                rad: &rad,
-                hp: &mut hp[2 * a..2 * b],
-                hd: &mut hd[2 * a..2 * b],
-                lens: &mut lens[a..b],
-            });
-            pair_block_lanes(PairArgs {
-                pairs: c,
-                pos: &pos,
-                rad: &rad,
-                hp: &mut hp2[2 * a..2 * b],
-                hd: &mut hd2[2 * a..2 * b],
-                lens: &mut lens2[a..b],
-            });
+        // the dispatched blocks (AVX2 where the processor has it) and the plain lanes
+        let kernels: [(fn(PairArgs), _, _, _); 2] = [
+            (pair_block, &mut hp, &mut hd, &mut lens),
+            (|a| pair_block_lanes(a), &mut hp2, &mut hd2, &mut lens2),
+        ];
+        for (kernel, hp, hd, lens) in kernels {
+            for (k, c) in pairs.chunks(PAIR_BLOCK).enumerate() {
+                let (a, b) = (k * PAIR_BLOCK, k * PAIR_BLOCK + c.len());
+                kernel(PairArgs {
+                    pairs: c,
+                    pos: &pos,
+                    rad: &rad,
+                    hp: &mut hp[2 * a..2 * b],
+                    hd: &mut hd[2 * a..2 * b],
+                    lens: &mut lens[a..b],
+                });
+            }
         }
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         let pbits = |v: &[Vec2]| {

@@ -16,6 +16,7 @@
 
 use super::contact::{Contact, Laws, Model, PairState};
 use super::hooke::HookeLaw;
+use super::particles::Particles;
 use crate::math::Vec2;
 
 /// Contacts per block.
@@ -30,7 +31,17 @@ pub struct Kinematics<'a> {
     pub radius: &'a [f64],
 }
 
-impl Kinematics<'_> {
+impl<'a> Kinematics<'a> {
+    /// The particles' arrays.
+    pub fn of(p: &'a Particles) -> Self {
+        Kinematics {
+            pos: &p.pos,
+            vel: &p.vel,
+            omega: &p.omega,
+            radius: &p.radius,
+        }
+    }
+
     /// The kinematics of particles i and j.
     #[inline(always)]
     pub fn pair(&self, i: usize, j: usize) -> PairState {
@@ -372,6 +383,28 @@ mod tests {
     use crate::model::contact::ContactType;
     use crate::params::Material;
 
+    /// A contact's state and results, as bits.
+    fn state_bits(c: &Contact) -> [u64; 15] {
+        [
+            c.fs,
+            c.mr,
+            c.fbs,
+            c.mb,
+            c.fn_,
+            c.fbn,
+            c.force_j.x,
+            c.force_j.y,
+            c.mom_i,
+            c.mom_j,
+            c.kn,
+            c.ks,
+            c.kroll,
+            c.kbn,
+            c.released,
+        ]
+        .map(f64::to_bits)
+    }
+
     /// The contacts evaluated one at a time by [`Contact::evaluate`].
     fn evaluated_one_by_one(cs: &[Contact], k: Kinematics, dt: f64, laws: &Laws) -> Vec<Contact> {
         let mut out = cs.to_vec();
@@ -465,19 +498,6 @@ mod tests {
         let scalar = evaluated_one_by_one(&cs, k, dt, &laws);
         let touching = scalar.iter().filter(|c| c.fn_ != 0.0).count();
         assert!(touching > 0 && touching < scalar.len(), "{touching}");
-        let bits = |c: &Contact| {
-            [
-                c.fs,
-                c.fbs,
-                c.fn_,
-                c.fbn,
-                c.force_j.x,
-                c.force_j.y,
-                c.mom_i,
-                c.mom_j,
-            ]
-            .map(f64::to_bits)
-        };
         let mut dispatched = cs.clone();
         for b in dispatched.chunks_mut(CONTACT_BLOCK) {
             evaluate_block(b, k, dt, &laws);
@@ -487,8 +507,8 @@ mod tests {
             hooke_block_lanes(b, k, dt, &law);
         }
         for ((a, b), c) in scalar.iter().zip(&dispatched).zip(&lanes) {
-            assert_eq!(bits(a), bits(b), "pair ({}, {})", a.i, a.j);
-            assert_eq!(bits(a), bits(c), "pair ({}, {})", a.i, a.j);
+            assert_eq!(state_bits(a), state_bits(b), "pair ({}, {})", a.i, a.j);
+            assert_eq!(state_bits(a), state_bits(c), "pair ({}, {})", a.i, a.j);
         }
     }
 
@@ -546,26 +566,6 @@ mod tests {
             failed > 0 && failed < (fj + pb) / 2 && apart > 0 && fj > 0 && pb > 0 && roll > apart,
             "{failed} {apart} {fj} {pb} {roll}"
         );
-        let bits = |c: &Contact| {
-            [
-                c.fs,
-                c.mr,
-                c.fbs,
-                c.mb,
-                c.fn_,
-                c.fbn,
-                c.force_j.x,
-                c.force_j.y,
-                c.mom_i,
-                c.mom_j,
-                c.kn,
-                c.ks,
-                c.kroll,
-                c.kbn,
-                c.released,
-            ]
-            .map(f64::to_bits)
-        };
         let mut dispatched = cs.clone();
         let mut any = false;
         for b in dispatched.chunks_mut(CONTACT_BLOCK) {
@@ -578,7 +578,7 @@ mod tests {
         }
         for ((a, b), c) in scalar.iter().zip(&dispatched).zip(&lanes) {
             for x in [b, c] {
-                assert_eq!(bits(a), bits(x), "pair ({}, {})", a.i, a.j);
+                assert_eq!(state_bits(a), state_bits(x), "pair ({}, {})", a.i, a.j);
                 assert_eq!((a.model, a.failed), (x.model, x.failed));
             }
         }
