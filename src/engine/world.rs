@@ -5,7 +5,35 @@
 
 use super::grid::neighbour_pairs;
 use crate::math::{StateHasher, Vec2};
-use crate::model::block::{evaluate_block, Kinematics, CONTACT_BLOCK};
+use crate::model::block::{evaluate_block, prefetch, Kinematics, CONTACT_BLOCK};
+
+/// How many contacts ahead of the block being evaluated the contact pass prefetches.
+const PREFETCH_AHEAD: usize = 4 * CONTACT_BLOCK;
+
+/// Contacts per task of the gathered contact pass (a multiple of [`CONTACT_BLOCK`]).
+const PASS_CHUNK: usize = 64 * CONTACT_BLOCK;
+
+/// Evaluate the contacts `cs` block by block in order ([`evaluate_block`]), the records
+/// [`PREFETCH_AHEAD`] contacts ahead prefetched, and hand each evaluated block to `each`
+/// with its offset in `cs`. Returns whether a bond failed.
+fn evaluate_stretch(
+    cs: &mut [Contact],
+    k: Kinematics,
+    dt: f64,
+    laws: &Laws,
+    mut each: impl FnMut(usize, &[Contact]),
+) -> bool {
+    let n = cs.len();
+    let mut any = false;
+    for lo in (0..n).step_by(CONTACT_BLOCK) {
+        let ahead = (lo + PREFETCH_AHEAD).min(n);
+        prefetch(&cs[ahead..(ahead + CONTACT_BLOCK).min(n)]);
+        let hi = (lo + CONTACT_BLOCK).min(n);
+        any |= evaluate_block(&mut cs[lo..hi], k, dt, laws);
+        each(lo, &cs[lo..hi]);
+    }
+    any
+}
 use crate::model::walls::servo_velocity;
 use crate::model::{Axis, Contact, ContactType, CrackMode, Laws, Model, Particles, Wall};
 use rayon::prelude::*;
@@ -729,19 +757,16 @@ impl World {
 
     /// [`Self::contact_pass_summed`] on one thread, as one serial loop.
     fn contact_pass_fused(&mut self, dt: f64) {
-        let laws = &self.laws;
         let (k, force, moment) = self.p.contact_pass_arrays();
-        let mut any_failed = false;
-        for b in self.contacts.chunks_mut(CONTACT_BLOCK) {
-            any_failed |= evaluate_block(b, k, dt, laws);
-            for c in b.iter() {
+        let any_failed = evaluate_stretch(&mut self.contacts, k, dt, &self.laws, |_, b| {
+            for c in b {
                 let (i, j) = (c.i as usize, c.j as usize);
                 force[i] -= c.force_j;
                 moment[i] += c.mom_i;
                 force[j] += c.force_j;
                 moment[j] += c.mom_j;
             }
-        }
+        });
         self.record_failures(any_failed);
     }
 
@@ -752,19 +777,20 @@ impl World {
         self.pair_out
             .resize(self.contacts.len(), PairOut::default());
         self.contacts
-            .par_chunks_mut(CONTACT_BLOCK)
-            .zip(self.pair_out.par_chunks_mut(CONTACT_BLOCK))
-            .with_min_len(512 / CONTACT_BLOCK)
-            .for_each(|(b, outs)| {
-                if evaluate_block(b, k, dt, laws) {
+            .par_chunks_mut(PASS_CHUNK)
+            .zip(self.pair_out.par_chunks_mut(PASS_CHUNK))
+            .for_each(|(cs, outs)| {
+                let failed = evaluate_stretch(cs, k, dt, laws, |lo, b| {
+                    for (c, out) in b.iter().zip(&mut outs[lo..]) {
+                        *out = PairOut {
+                            force_j: c.force_j,
+                            mom_i: c.mom_i,
+                            mom_j: c.mom_j,
+                        };
+                    }
+                });
+                if failed {
                     any_failed.store(true, std::sync::atomic::Ordering::Relaxed);
-                }
-                for (c, out) in b.iter().zip(outs) {
-                    *out = PairOut {
-                        force_j: c.force_j,
-                        mom_i: c.mom_i,
-                        mom_j: c.mom_j,
-                    };
                 }
             });
         self.record_failures(any_failed.into_inner());
@@ -796,11 +822,9 @@ impl World {
             .map(|(s, stretch)| {
                 let lo = s * per;
                 let mut later = Vec::new();
-                let mut any = false;
-                for (b, block) in stretch.chunks_mut(CONTACT_BLOCK).enumerate() {
-                    any |= evaluate_block(block, k, dt, laws);
+                let any = evaluate_stretch(stretch, k, dt, laws, |b, block| {
                     for (o, c) in block.iter().enumerate() {
-                        let kc = lo + b * CONTACT_BLOCK + o;
+                        let kc = lo + b + o;
                         let e = (kc as u32) << 1;
                         let (i, j) = (c.i as usize, c.j as usize);
                         let (fi, fj) = (first(i), first(j));
@@ -828,7 +852,7 @@ impl World {
                             later.push(e | 1);
                         }
                     }
-                }
+                });
                 (any, later)
             })
             .collect();

@@ -58,6 +58,27 @@ impl<'a> Kinematics<'a> {
     }
 }
 
+/// Ask the processor to bring the records of `cs` into the cache (no effect on any value):
+/// the contact pass streams its records in order, and calling this a few blocks ahead hides
+/// the wait for them.
+#[inline(always)]
+pub fn prefetch(cs: &[Contact]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        let start = cs.as_ptr() as *const i8;
+        let bytes = std::mem::size_of_val(cs);
+        let mut off = 0;
+        while off < bytes {
+            // SAFETY: a prefetch never faults and the address lies within `cs`
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(start.add(off)) };
+            off += 64;
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = cs;
+}
+
 /// Evaluate up to [`CONTACT_BLOCK`] contacts for one step of length `dt`, as
 /// [`Contact::evaluate`] does each of them. Returns whether a bond failed.
 pub fn evaluate_block(cs: &mut [Contact], k: Kinematics, dt: f64, laws: &Laws) -> bool {
