@@ -159,6 +159,11 @@ pub struct World {
     ref_walls: Vec<f64>,
     adj_start: Vec<u32>,
     adj: Vec<u32>,
+    /// Each particle's first contact in contact order, the head of its adjacency list
+    /// (`u32::MAX` for none): built with the adjacency, and again after a restore (see
+    /// [`Self::first_contacts`]). The two-thread contact pass reads it for every contact.
+    #[serde(skip)]
+    first_contact: Vec<u32>,
     wall_near: Vec<Vec<u32>>,
     /// Under the Hooke walls: per axis, the particles near either wall of it, each once, in
     /// order (from the last rebuild).
@@ -393,6 +398,7 @@ impl World {
             ref_walls: Vec::new(),
             adj_start: Vec::new(),
             adj: Vec::new(),
+            first_contact: Vec::new(),
             wall_near: Vec::new(),
             wall_axis_near: Default::default(),
             pair_out: Vec::new(),
@@ -517,6 +523,7 @@ impl World {
         }
         self.adj_start = start;
         self.adj = adj;
+        self.first_contact = self.first_contacts();
         self.wall_near = self
             .walls
             .iter()
@@ -755,6 +762,20 @@ impl World {
         }
     }
 
+    /// Each particle's first contact, the head of its adjacency list (`u32::MAX` for none).
+    fn first_contacts(&self) -> Vec<u32> {
+        let (adj, start) = (&self.adj, &self.adj_start);
+        (0..start.len().saturating_sub(1))
+            .map(|p| {
+                if start[p] == start[p + 1] {
+                    u32::MAX
+                } else {
+                    adj[start[p] as usize] >> 1
+                }
+            })
+            .collect()
+    }
+
     /// [`Self::contact_pass_summed`] on one thread, as one serial loop.
     fn contact_pass_fused(&mut self, dt: f64) {
         let (k, force, moment) = self.p.contact_pass_arrays();
@@ -805,9 +826,13 @@ impl World {
     /// force is then its external force plus its contacts' in contact order, as
     /// [`Self::gather`] sums them: the same bits at any thread count.
     fn contact_pass_summed(&mut self, dt: f64) {
+        if self.first_contact.len() + 1 != self.adj_start.len() {
+            // not serialised: rebuilt after a restore
+            self.first_contact = self.first_contacts();
+        }
         let laws = &self.laws;
-        let (adj, start) = (&self.adj, &self.adj_start);
-        let first = |p: usize| (adj[start[p] as usize] >> 1) as usize;
+        let firsts = &self.first_contact;
+        let first = |p: usize| firsts[p] as usize;
         let (k, force, moment) = self.p.contact_pass_arrays();
         let (force, moment) = (SharedSlice::new(force), SharedSlice::new(moment));
         let n = self.contacts.len();
