@@ -6,6 +6,10 @@
 use super::grid::neighbour_pairs;
 use crate::math::{StateHasher, Vec2};
 use crate::model::block::{evaluate_block, prefetch, Kinematics, CONTACT_BLOCK};
+use crate::model::walls::servo_velocity;
+use crate::model::{Axis, Contact, ContactType, CrackMode, Laws, Model, Particles, Wall};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 
 /// How many contacts ahead of the block being evaluated the contact pass prefetches.
 const PREFETCH_AHEAD: usize = 4 * CONTACT_BLOCK;
@@ -34,10 +38,6 @@ fn evaluate_stretch(
     }
     any
 }
-use crate::model::walls::servo_velocity;
-use crate::model::{Axis, Contact, ContactType, CrackMode, Laws, Model, Particles, Wall};
-use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
 
 /// The most of its radius a particle may move in one step before the health check calls the
 /// run unstable. A stable quasi-static run moves particles by far less (the time step resolves
