@@ -51,7 +51,9 @@ fn sample_radii_within_bounds() {
 
 /// The same parameters and seed give the same state, bit for bit, on 1, 2 and 3 threads,
 /// through preparation and loading to the first bond failures (3 threads: the contact pass's stretches then end at other
-/// contacts, and more of each stretch's contributions wait for the ordered pass after it).
+/// contacts, and more of each stretch's contributions wait for the ordered pass after it);
+/// and a two-thread run serialised early in the loading and restored into a new simulation
+/// ends in the same state too.
 #[test]
 fn same_state_hash_on_one_and_two_threads() {
     let run = |threads: usize| {
@@ -81,6 +83,35 @@ fn same_state_hash_on_one_and_two_threads() {
         assert_eq!(a.1, b.1, "states after loading differ ({threads} threads)");
         assert_eq!(a.2, b.2);
     }
+    // cut in the middle, serialised and restored into a new simulation (the engine's derived
+    // arrays that are not serialised are rebuilt), on two threads: the same end state
+    let resumed = {
+        use bincode::Options;
+        let mut p = Params::default();
+        p.scene = SceneKind::Brazilian;
+        p.sample.hydrate_saturation = 0.3;
+        p.brazilian.diameter = 2.5e-3;
+        p.seed = 9;
+        p.numerics.threads = 2;
+        let opts = RunOptions {
+            use_cache: false,
+            ..Default::default()
+        };
+        let mut sim = Simulation::with_options(p, &opts).unwrap();
+        let finished = sim.advance(3000).unwrap();
+        assert!(!finished, "the cut must fall inside the loading");
+        let code = hbsfrac::simulation::bincode_options(u64::MAX);
+        let bytes = code.serialize(&sim.snapshot()).unwrap();
+        drop(sim);
+        let snap: hbsfrac::Snapshot = code.deserialize(&bytes).unwrap();
+        let mut sim = Simulation::from_snapshot(snap).unwrap();
+        sim.advance(30000 - 3000).unwrap();
+        sim.state_hash()
+    };
+    assert_eq!(
+        a.1, resumed,
+        "a restored run differs from the run straight through"
+    );
     // the loading has broken bonds, so the failure path ran too
     assert!(a.2.total > 0, "{:?}", a.2);
 }
