@@ -56,21 +56,22 @@ fn sample_radii_within_bounds() {
 /// ends in the same state too.
 #[test]
 fn same_state_hash_on_one_and_two_threads() {
-    let run = |threads: usize| {
+    // a small Brazilian test, prepared without the cache
+    let start = |threads: usize| {
         let mut p = Params::default();
         p.scene = SceneKind::Brazilian;
         p.sample.hydrate_saturation = 0.3;
         p.brazilian.diameter = 2.5e-3;
         p.seed = 9;
         p.numerics.threads = threads;
-        let mut sim = Simulation::with_options(
-            p,
-            &RunOptions {
-                use_cache: false,
-                ..Default::default()
-            },
-        )
-        .unwrap();
+        let opts = RunOptions {
+            use_cache: false,
+            ..Default::default()
+        };
+        Simulation::with_options(p, &opts).unwrap()
+    };
+    let run = |threads: usize| {
+        let mut sim = start(threads);
         assert_eq!(sim.threads(), threads);
         let h0 = sim.state_hash();
         sim.advance(30000).unwrap();
@@ -83,21 +84,11 @@ fn same_state_hash_on_one_and_two_threads() {
         assert_eq!(a.1, b.1, "states after loading differ ({threads} threads)");
         assert_eq!(a.2, b.2);
     }
-    // cut in the middle, serialised and restored into a new simulation (the engine's derived
+    // cut early in the loading, serialised and restored into a new simulation (the engine's
     // arrays that are not serialised are rebuilt), on two threads: the same end state
     let resumed = {
         use bincode::Options;
-        let mut p = Params::default();
-        p.scene = SceneKind::Brazilian;
-        p.sample.hydrate_saturation = 0.3;
-        p.brazilian.diameter = 2.5e-3;
-        p.seed = 9;
-        p.numerics.threads = 2;
-        let opts = RunOptions {
-            use_cache: false,
-            ..Default::default()
-        };
-        let mut sim = Simulation::with_options(p, &opts).unwrap();
+        let mut sim = start(2);
         let finished = sim.advance(3000).unwrap();
         assert!(!finished, "the cut must fall inside the loading");
         let code = hbsfrac::simulation::bincode_options(u64::MAX);
