@@ -221,3 +221,44 @@ fn permeability_meets_the_tokyo_target_with_one_factor() {
         );
     }
 }
+
+/// The network stage asks whether the candidate contacts changed without building them
+/// (`edges_changed`); it must agree with building them and comparing (`select_edges`), for the
+/// set itself and for sets that differ from it by a pair or a wall contact either way.
+#[test]
+fn edge_change_detection_agrees_with_rebuilding_the_set() {
+    use hbsfrac::fluid::network::{edges_changed, select_edges, EdgeSet};
+    let (_p, w, _sh) = sample(0.3, 2.5e-3, 11);
+    // a gap band wide enough that the hysteresis lookup in `prev` decides some pairs
+    let gap_off = 2e-6;
+    let base = select_edges(&w, &EdgeSet::default(), 0.0);
+    assert!(base.pp.len() > 100 && !base.pw.is_empty());
+    let same = select_edges(&w, &base, gap_off);
+    let mut variants = vec![base.clone(), same.clone(), EdgeSet::default()];
+    for k in [0, base.pp.len() / 2, base.pp.len() - 1] {
+        let mut v = same.clone();
+        v.pp.remove(k);
+        variants.push(v);
+    }
+    let mut extra = same.clone();
+    extra.pp.push((u32::MAX - 1, u32::MAX));
+    variants.push(extra);
+    let mut no_wall = same.clone();
+    no_wall.pw.pop();
+    variants.push(no_wall);
+    let mut changes = 0;
+    for prev in &variants {
+        let rebuilt = select_edges(&w, prev, gap_off) != *prev;
+        assert_eq!(edges_changed(&w, prev, gap_off), rebuilt);
+        changes += rebuilt as usize;
+    }
+    assert!(!edges_changed(
+        &w,
+        &select_edges(&w, &same, gap_off),
+        gap_off
+    ));
+    assert!(
+        changes >= 5,
+        "only {changes} of the variants changed the set"
+    );
+}

@@ -647,9 +647,9 @@ impl Fluid {
     fn network_stage(&mut self, w: &mut World) -> bool {
         let clock = std::time::Instant::now();
         let gap_off = self.params.separation_gap * self.a0;
-        let cand = network::select_edges(w, &self.candidates, gap_off);
         let mut rebuilt = false;
-        if cand != self.candidates {
+        if network::edges_changed(w, &self.candidates, gap_off) {
+            let cand = network::select_edges(w, &self.candidates, gap_off);
             let edges = network::planarize(w, &cand);
             self.candidates = cand;
             if edges != self.edges {

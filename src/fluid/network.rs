@@ -77,23 +77,50 @@ pub struct EdgeSet {
 /// contacts flickering at zero overlap); particle-wall contacts likewise. `prev` is the
 /// previous candidate set (before [`planarize`]).
 pub fn select_edges(w: &World, prev: &EdgeSet, gap_off: f64) -> EdgeSet {
-    // in contact order, which is (i, j) order; whether a pair was in the last set is looked
-    // up only for the few unbonded pairs inside the hysteresis band
+    // in contact order, which is (i, j) order
     let pp: Vec<(u32, u32)> = w
         .contacts
         .par_iter()
         .with_min_len(1024)
-        .filter_map(|c| {
-            let key = (c.i, c.j);
-            if c.model != Model::Rolling {
-                return Some(key);
-            }
-            let (i, j) = (c.i as usize, c.j as usize);
-            let d = (w.p.pos[j] - w.p.pos[i]).norm();
-            let gap = d - w.p.radius[i] - w.p.radius[j];
-            (gap < 0.0 || (gap < gap_off && prev.pp.binary_search(&key).is_ok())).then_some(key)
-        })
+        .filter_map(|c| pair_selected(w, c, prev, gap_off).then_some((c.i, c.j)))
         .collect();
+    EdgeSet {
+        pp,
+        pw: wall_edges(w, prev, gap_off),
+    }
+}
+
+/// Whether [`select_edges`] would give a set other than `prev`, found without building it:
+/// the pairs it would select are compared with `prev`'s in order as they come, so a cycle
+/// whose set has not changed (nearly every cycle) allocates nothing.
+pub fn edges_changed(w: &World, prev: &EdgeSet, gap_off: f64) -> bool {
+    let mut k = 0;
+    for c in &w.contacts {
+        if pair_selected(w, c, prev, gap_off) {
+            if prev.pp.get(k) != Some(&(c.i, c.j)) {
+                return true;
+            }
+            k += 1;
+        }
+    }
+    k != prev.pp.len() || wall_edges(w, prev, gap_off) != prev.pw
+}
+
+/// Whether pair contact `c` bounds domains (see [`select_edges`]). Whether the pair was in
+/// the last set is looked up only for the few unbonded pairs inside the hysteresis band.
+#[inline(always)]
+fn pair_selected(w: &World, c: &crate::model::Contact, prev: &EdgeSet, gap_off: f64) -> bool {
+    if c.model != Model::Rolling {
+        return true;
+    }
+    let (i, j) = (c.i as usize, c.j as usize);
+    let d = (w.p.pos[j] - w.p.pos[i]).norm();
+    let gap = d - w.p.radius[i] - w.p.radius[j];
+    gap < 0.0 || (gap < gap_off && prev.pp.binary_search(&(c.i, c.j)).is_ok())
+}
+
+/// The particle-wall contacts that bound domains (see [`select_edges`]), sorted.
+fn wall_edges(w: &World, prev: &EdgeSet, gap_off: f64) -> Vec<(u8, u32)> {
     let mut pw = Vec::new();
     for (kw, wall) in w.walls.iter().enumerate() {
         for &i in w.wall_candidates(kw) {
@@ -105,7 +132,7 @@ pub fn select_edges(w: &World, prev: &EdgeSet, gap_off: f64) -> EdgeSet {
         }
     }
     pw.sort_unstable();
-    EdgeSet { pp, pw }
+    pw
 }
 
 /// Make the candidate set planar: where two pair segments cross (possible under large
