@@ -409,6 +409,29 @@ impl Simulation {
         })
     }
 
+    /// Move the `hf` scene's longest injection time to `t_max` (s), for a run continued from
+    /// a checkpoint: later, to run on, or at or before the present time, to end the run at its
+    /// next cycle (end reason `t-max`) and write its outputs. Refused, with nothing changed,
+    /// for another scene, for a run that has already ended, and for a value out of range.
+    pub fn set_t_max(&mut self, t_max: f64) -> Result<()> {
+        let mut p = self.state.params.clone();
+        p.hf.t_max = t_max;
+        match &mut self.state.scene {
+            SceneState::Hf(h) if h.finished => Err(Error::param(
+                "t_max",
+                t_max,
+                "cannot be changed: this run has already ended",
+            )),
+            SceneState::Hf(h) => {
+                p.validate()?;
+                h.cfg.t_max = t_max;
+                self.state.params = p;
+                Ok(())
+            }
+            _ => Err(Error::param("t_max", t_max, "applies to the hf scene only")),
+        }
+    }
+
     /// Run `f` on this simulation's own thread pool.
     pub fn install<R: Send>(&self, f: impl FnOnce() -> R + Send) -> R {
         self.pool.install(f)

@@ -294,6 +294,96 @@ fn study_writes_one_row_per_run() {
     assert_eq!(std::fs::read_to_string(out.join("study.csv")).unwrap(), csv);
 }
 
+/// A study run with `--checkpoint-every`, killed part-way and started again with the same
+/// command, continues its interrupted run from the checkpoint and skips the finished ones; its
+/// table is the uninterrupted study's (but for the wall times), and no checkpoint is left.
+#[test]
+fn an_interrupted_study_continues_from_its_checkpoints() {
+    let cache = tmp("stcache");
+    let args = [
+        "study", "rate", "--seeds", "1", "--jobs", "1", "--width", "3e-3", "--height", "3e-3",
+        "--t-max", "1e-3",
+    ];
+    let straight = tmp("st_straight");
+    let st = bin()
+        .args(args)
+        .arg("--out")
+        .arg(&straight)
+        .env("HBSFRAC_CACHE_DIR", &cache)
+        .output()
+        .unwrap();
+    assert!(st.status.success());
+    let cut = tmp("st_cut");
+    let ck_args = ["--checkpoint-every", "2e-4", "--out"];
+    let mut child = bin()
+        .args(args)
+        .args(ck_args)
+        .arg(&cut)
+        .env("HBSFRAC_CACHE_DIR", &cache)
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let checkpoints = || -> Vec<PathBuf> {
+        std::fs::read_dir(cut.join("runs"))
+            .into_iter()
+            .flatten()
+            .flatten()
+            .map(|e| e.path().join("checkpoint.bin"))
+            .filter(|p| p.exists())
+            .collect()
+    };
+    let t0 = std::time::Instant::now();
+    while checkpoints().is_empty() && t0.elapsed().as_secs() < 300 {
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    assert!(!checkpoints().is_empty(), "no checkpoint written");
+    assert!(
+        !cut.join("study.csv").exists(),
+        "the study finished before it was killed"
+    );
+    let again = bin()
+        .args(args)
+        .args(ck_args)
+        .arg(&cut)
+        .env("HBSFRAC_CACHE_DIR", &cache)
+        .output()
+        .unwrap();
+    assert!(again.status.success());
+    let log = String::from_utf8_lossy(&again.stderr);
+    assert!(log.contains("continuing from its checkpoint"), "{log}");
+    assert!(checkpoints().is_empty(), "a checkpoint was left behind");
+    // the tables agree but for the wall-time column
+    let table = |dir: &std::path::Path| -> Vec<Vec<String>> {
+        let csv = std::fs::read_to_string(dir.join("study.csv")).unwrap();
+        let mut lines = csv.lines();
+        let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let wt = head.iter().position(|c| *c == "wall_time_s").unwrap();
+        lines
+            .map(|l| {
+                l.split(',')
+                    .enumerate()
+                    .filter(|(k, _)| *k != wt)
+                    .map(|(_, v)| v.to_string())
+                    .collect()
+            })
+            .collect()
+    };
+    let (a, b) = (table(&straight), table(&cut));
+    assert_eq!(a.len(), 3);
+    assert_eq!(a, b);
+    // the interrupted run's state too
+    for e in std::fs::read_dir(straight.join("runs")).unwrap().flatten() {
+        let name = e.file_name();
+        assert_eq!(
+            summary(&e.path())["state_hash"],
+            summary(&cut.join("runs").join(&name))["state_hash"],
+            "{name:?}"
+        );
+    }
+}
+
 /// A run killed after a checkpoint and resumed from it ends in the same state (hash and
 /// summary numbers) as the run straight through; a truncated or foreign checkpoint is
 /// refused with a message, and the good one is still usable afterwards.
@@ -415,6 +505,33 @@ fn checkpoint_resume_is_bitwise_and_bad_checkpoints_are_refused() {
         .unwrap();
     assert!(st.success());
     assert_eq!(summary(&again)["state_hash"], a["state_hash"]);
+
+    // a new t_max on resuming: at or before the checkpoint's time the run ends at once,
+    // with the outputs of that moment; a bad value is refused and names the flag
+    let now = tmp("now");
+    let st = bin()
+        .args(["resume", "--quiet", "--t-max", "1e-9", "--out"])
+        .arg(&now)
+        .arg(&ck)
+        .env("HBSFRAC_CACHE_DIR", &cache)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let c = summary(&now);
+    assert_eq!(c["end_reason"], "t-max");
+    assert_eq!(c["params"]["hf"]["t_max"], 1e-9);
+    let t_cut = c["injection_time_s"].as_f64().unwrap();
+    assert!(t_cut >= 3e-4 && t_cut < a["injection_time_s"].as_f64().unwrap());
+    assert!(c["steps"].as_u64().unwrap() < a["steps"].as_u64().unwrap());
+    let out = bin()
+        .args(["resume", "--quiet", "--t-max", "-1", "--out"])
+        .arg(tmp("neg"))
+        .arg(&ck)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let msg = String::from_utf8_lossy(&out.stderr);
+    assert!(msg.contains("--t-max"), "{msg}");
 }
 
 /// A scene file round-trips: `--print-scene` of a command line, run from that file (the

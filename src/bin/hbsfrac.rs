@@ -96,6 +96,12 @@ struct StudyArgs {
     /// docs/studies.md runs a scaled configuration with it).
     #[arg(long, default_value_t = 1.0)]
     rate_scale: f64,
+    /// Each run writes a checkpoint (`runs/<name>/checkpoint.bin`) every this much injection
+    /// time (s). The same command run again skips the finished runs and continues the
+    /// interrupted ones from their checkpoints, to the same numbers; a finished run's
+    /// checkpoint is removed.
+    #[arg(long)]
+    checkpoint_every: Option<f64>,
 }
 
 #[derive(Args, Clone, Default)]
@@ -260,12 +266,18 @@ impl hbsfrac::simulation::Observer for Watch {
 }
 
 #[derive(Args)]
+#[command(allow_negative_numbers = true)]
 struct ResumeArgs {
     /// A checkpoint written by `run --checkpoint-every`.
     checkpoint: PathBuf,
     /// Output directory (default: the one of the interrupted run).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// hf: a new longest injection time (s): later than the checkpoint's to run on past the
+    /// interrupted run's end, or at or before its time to end the run now and write its
+    /// outputs
+    #[arg(long)]
+    t_max: Option<f64>,
     #[arg(long)]
     quiet: bool,
 }
@@ -669,16 +681,9 @@ fn cmd_run(mut a: RunArgs) -> Result<(), Error> {
         print!("{}", p.to_toml());
         return Ok(());
     }
-    let checkpoint = match a.checkpoint_every {
+    let checkpoint = match checkpoint_interval(a.checkpoint_every)? {
         None => None,
         Some(every) => {
-            if !(every.is_finite() && every > 0.0) {
-                return Err(Error::param(
-                    "--checkpoint-every",
-                    every,
-                    "must be a positive number of seconds",
-                ));
-            }
             let path = a
                 .checkpoint
                 .clone()
@@ -715,13 +720,24 @@ fn cmd_run(mut a: RunArgs) -> Result<(), Error> {
 fn cmd_resume(a: ResumeArgs) -> Result<(), Error> {
     let c = hbsfrac::checkpoint::read(&a.checkpoint)?;
     let out = a.out.unwrap_or(c.out.clone());
-    let sim = Simulation::from_snapshot(c.snapshot)?;
+    let mut sim = Simulation::from_snapshot(c.snapshot)?;
+    if let Some(t) = a.t_max {
+        sim.set_t_max(t).map_err(|e| match e {
+            Error::Param { value, allowed, .. } => Error::param("--t-max", value, allowed),
+            other => other,
+        })?;
+    }
     if !a.quiet {
+        let until = if sim.params.scene == SceneKind::Hf {
+            format!(", to t_max = {} s", sim.params.hf.t_max)
+        } else {
+            String::new()
+        };
         eprintln!(
-            "resuming {} at scene time {:.6e} s (step {})",
+            "resuming {} at scene time {:.6e} s (step {}){until}",
             sim.params.scene.name(),
             sim.scene_time(),
-            sim.world.steps
+            sim.world.steps,
         );
     }
     let breakdown_drawn = matches!(&sim.scene, hbsfrac::scenes::SceneState::Hf(h) if h.breakdown);
@@ -770,7 +786,7 @@ fn cmd_calibrate(a: CalArgs) -> Result<(), Error> {
             (format!("sh{sh}_seed{seed}"), p)
         })
         .collect();
-    let results = run_jobs(named, &opts(&a.p), &a.out, a.jobs, |name, s| {
+    let results = run_jobs(named, &opts(&a.p), &a.out, a.jobs, None, |name, s| {
         eprintln!(
             "{name}: sigma_t = {:.4} MPa ({} cracks, {:.0} s)",
             s.tensile_strength_pa.unwrap_or(f64::NAN) / 1e6,
@@ -849,11 +865,29 @@ fn cmd_calibrate(a: CalArgs) -> Result<(), Error> {
 /// not depend on it), writing each run's outputs into `out/name`. A run whose directory
 /// already holds a finished summary of the same parameters is read back instead of run, so an
 /// interrupted study resumes. Results in job order.
+/// Check a `--checkpoint-every` value.
+fn checkpoint_interval(every: Option<f64>) -> Result<Option<f64>, Error> {
+    match every {
+        Some(e) if !(e.is_finite() && e > 0.0) => Err(Error::param(
+            "--checkpoint-every",
+            e,
+            "must be a positive number of seconds",
+        )),
+        other => Ok(other),
+    }
+}
+
+/// Run the named jobs on `workers` threads, one thread each, into `out/<name>/`. A job whose
+/// directory holds the finished summary of the same parameters is not run again. With
+/// `checkpoint_every`, each run writes `out/<name>/checkpoint.bin` at that interval of scene
+/// time, a job with a checkpoint of the same parameters continues from it, and the checkpoint
+/// is removed once the run's outputs are written.
 fn run_jobs(
     jobs: Vec<(String, Params)>,
     o: &RunOptions,
     out: &std::path::Path,
     workers: usize,
+    checkpoint_every: Option<f64>,
     report: impl Fn(&str, &Summary) + Sync,
 ) -> Vec<Result<Summary, Error>> {
     let workers = if workers == 0 {
@@ -890,8 +924,45 @@ fn run_jobs(
                         report(name, &s);
                         return Ok(s);
                     }
-                    let (sim, s) = run_one(p, o, true)?;
-                    hbsfrac::io::write_outputs(&out.join(name), &sim, &s)?;
+                    let Some(every) = checkpoint_every else {
+                        let (sim, s) = run_one(p, o, true)?;
+                        hbsfrac::io::write_outputs(&dir, &sim, &s)?;
+                        report(name, &s);
+                        return Ok(s);
+                    };
+                    let path = dir.join("checkpoint.bin");
+                    // a checkpoint of other parameters (or of another build) is not continued
+                    let resumed = hbsfrac::checkpoint::read(&path)
+                        .ok()
+                        .filter(|c| c.snapshot.params == p);
+                    let (sim, next) = match resumed {
+                        Some(c) => {
+                            eprintln!("{name}: continuing from its checkpoint");
+                            (Simulation::from_snapshot(c.snapshot)?, c.next)
+                        }
+                        None => {
+                            let sim = Simulation::with_options(p, o)?;
+                            let next = sim.scene_time() + every;
+                            (sim, next)
+                        }
+                    };
+                    let breakdown_drawn = matches!(
+                        &sim.scene,
+                        hbsfrac::scenes::SceneState::Hf(h) if h.breakdown
+                    );
+                    let mut w = Watch {
+                        checkpoint: Some((every, next, path.clone())),
+                        pictures: Vec::new(),
+                        next_picture: 0,
+                        breakdown_drawn,
+                        out: dir.clone(),
+                    };
+                    let (sim, s) = run_watched(sim, &mut w, true)?;
+                    hbsfrac::io::write_outputs(&dir, &sim, &s)?;
+                    if path.exists() {
+                        std::fs::remove_file(&path)
+                            .map_err(|e| Error::io(path.display().to_string(), e))?;
+                    }
                     report(name, &s);
                     Ok(s)
                 })();
@@ -917,6 +988,7 @@ fn cmd_study(a: StudyArgs) -> Result<(), Error> {
             "must be a finite number in (0, 1e6]",
         ));
     }
+    let every = checkpoint_interval(a.checkpoint_every)?;
     let runs = which.runs(&base, a.seeds, a.rate_scale);
     let named: Vec<(String, Params)> = runs
         .into_iter()
@@ -940,6 +1012,7 @@ fn cmd_study(a: StudyArgs) -> Result<(), Error> {
         &opts(&a.p),
         &a.out.join("runs"),
         a.jobs,
+        every,
         |name, s| {
             let h = s.hf.as_ref().unwrap();
             eprintln!(
