@@ -523,6 +523,22 @@ fn checkpoint_resume_is_bitwise_and_bad_checkpoints_are_refused() {
     let t_cut = c["injection_time_s"].as_f64().unwrap();
     assert!(t_cut >= 3e-4 && t_cut < a["injection_time_s"].as_f64().unwrap());
     assert!(c["steps"].as_u64().unwrap() < a["steps"].as_u64().unwrap());
+    // a later t_max runs on past the straight run's end (which was by t_max: it follows the
+    // same trajectory up to there, so it cannot end sooner)
+    assert_eq!(a["end_reason"], "t-max");
+    let on = tmp("on");
+    let st = bin()
+        .args(["resume", "--quiet", "--t-max", "2e-3", "--out"])
+        .arg(&on)
+        .arg(&ck)
+        .env("HBSFRAC_CACHE_DIR", &cache)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let d = summary(&on);
+    assert_eq!(d["params"]["hf"]["t_max"], 2e-3);
+    assert!(d["steps"].as_u64().unwrap() > a["steps"].as_u64().unwrap());
+    assert!(d["injection_time_s"].as_f64().unwrap() > a["injection_time_s"].as_f64().unwrap());
     let out = bin()
         .args(["resume", "--quiet", "--t-max", "-1", "--out"])
         .arg(tmp("neg"))
