@@ -508,16 +508,19 @@ fn checkpoint_resume_is_bitwise_and_bad_checkpoints_are_refused() {
 
     // a new t_max on resuming: at or before the checkpoint's time the run ends at once,
     // with the outputs of that moment; a bad value is refused and names the flag
-    let now = tmp("now");
-    let st = bin()
-        .args(["resume", "--quiet", "--t-max", "1e-9", "--out"])
-        .arg(&now)
-        .arg(&ck)
-        .env("HBSFRAC_CACHE_DIR", &cache)
-        .status()
-        .unwrap();
-    assert!(st.success());
-    let c = summary(&now);
+    let resume_to = |t_max: &str, name: &str| -> serde_json::Value {
+        let dir = tmp(name);
+        let st = bin()
+            .args(["resume", "--quiet", "--t-max", t_max, "--out"])
+            .arg(&dir)
+            .arg(&ck)
+            .env("HBSFRAC_CACHE_DIR", &cache)
+            .status()
+            .unwrap();
+        assert!(st.success());
+        summary(&dir)
+    };
+    let c = resume_to("1e-9", "now");
     assert_eq!(c["end_reason"], "t-max");
     assert_eq!(c["params"]["hf"]["t_max"], 1e-9);
     let t_cut = c["injection_time_s"].as_f64().unwrap();
@@ -526,16 +529,7 @@ fn checkpoint_resume_is_bitwise_and_bad_checkpoints_are_refused() {
     // a later t_max runs on past the straight run's end (which was by t_max: it follows the
     // same trajectory up to there, so it cannot end sooner)
     assert_eq!(a["end_reason"], "t-max");
-    let on = tmp("on");
-    let st = bin()
-        .args(["resume", "--quiet", "--t-max", "2e-3", "--out"])
-        .arg(&on)
-        .arg(&ck)
-        .env("HBSFRAC_CACHE_DIR", &cache)
-        .status()
-        .unwrap();
-    assert!(st.success());
-    let d = summary(&on);
+    let d = resume_to("2e-3", "on");
     assert_eq!(d["params"]["hf"]["t_max"], 2e-3);
     assert!(d["steps"].as_u64().unwrap() > a["steps"].as_u64().unwrap());
     assert!(d["injection_time_s"].as_f64().unwrap() > a["injection_time_s"].as_f64().unwrap());

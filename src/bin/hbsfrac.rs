@@ -223,6 +223,27 @@ struct Watch {
     out: PathBuf,
 }
 
+impl Watch {
+    /// A watch over `sim` from where it stands: `checkpoint` is (interval, next time, file),
+    /// and the breakdown picture counts as drawn if the run has already broken down.
+    fn new(
+        sim: &Simulation,
+        checkpoint: Option<(f64, f64, PathBuf)>,
+        pictures: Vec<f64>,
+        out: PathBuf,
+    ) -> Watch {
+        let breakdown_drawn =
+            matches!(&sim.scene, hbsfrac::scenes::SceneState::Hf(h) if h.breakdown);
+        Watch {
+            checkpoint,
+            pictures,
+            next_picture: 0,
+            breakdown_drawn,
+            out,
+        }
+    }
+}
+
 impl hbsfrac::simulation::Observer for Watch {
     fn next_stop(&self) -> f64 {
         let c = self.checkpoint.as_ref().map_or(f64::INFINITY, |c| c.1);
@@ -705,13 +726,8 @@ fn cmd_run(mut a: RunArgs) -> Result<(), Error> {
     } else {
         let sim = Simulation::with_options(p, &opts(&a.p))?;
         let t = sim.scene_time();
-        let mut w = Watch {
-            checkpoint: checkpoint.map(|(every, path)| (every, t + every, path)),
-            pictures,
-            next_picture: 0,
-            breakdown_drawn: false,
-            out: a.out.clone(),
-        };
+        let checkpoint = checkpoint.map(|(every, path)| (every, t + every, path));
+        let mut w = Watch::new(&sim, checkpoint, pictures, a.out.clone());
         run_watched(sim, &mut w, a.quiet)?
     };
     finish(&a.out, &sim, &s, a.quiet)
@@ -740,14 +756,8 @@ fn cmd_resume(a: ResumeArgs) -> Result<(), Error> {
             sim.world.steps,
         );
     }
-    let breakdown_drawn = matches!(&sim.scene, hbsfrac::scenes::SceneState::Hf(h) if h.breakdown);
-    let mut w = Watch {
-        checkpoint: Some((c.every, c.next, a.checkpoint.clone())),
-        pictures: Vec::new(),
-        next_picture: 0,
-        breakdown_drawn,
-        out: out.clone(),
-    };
+    let checkpoint = Some((c.every, c.next, a.checkpoint.clone()));
+    let mut w = Watch::new(&sim, checkpoint, Vec::new(), out.clone());
     let (sim, s) = run_watched(sim, &mut w, a.quiet)?;
     finish(&out, &sim, &s, a.quiet)
 }
@@ -861,10 +871,6 @@ fn cmd_calibrate(a: CalArgs) -> Result<(), Error> {
     Ok(())
 }
 
-/// Run `jobs` (name, parameters) on worker threads, one thread per run (a run's numbers do
-/// not depend on it), writing each run's outputs into `out/name`. A run whose directory
-/// already holds a finished summary of the same parameters is read back instead of run, so an
-/// interrupted study resumes. Results in job order.
 /// Check a `--checkpoint-every` value.
 fn checkpoint_interval(every: Option<f64>) -> Result<Option<f64>, Error> {
     match every {
@@ -877,11 +883,13 @@ fn checkpoint_interval(every: Option<f64>) -> Result<Option<f64>, Error> {
     }
 }
 
-/// Run the named jobs on `workers` threads, one thread each, into `out/<name>/`. A job whose
-/// directory holds the finished summary of the same parameters is not run again. With
-/// `checkpoint_every`, each run writes `out/<name>/checkpoint.bin` at that interval of scene
-/// time, a job with a checkpoint of the same parameters continues from it, and the checkpoint
-/// is removed once the run's outputs are written.
+/// Run `jobs` (name, parameters) on `workers` threads, one thread per run (a run's numbers do
+/// not depend on it), writing each run's outputs into `out/<name>/`. A run whose directory
+/// already holds a finished summary of the same parameters is read back instead of run, so an
+/// interrupted study resumes. With `checkpoint_every`, each run writes
+/// `out/<name>/checkpoint.bin` at that interval of scene time, a run with a checkpoint of the
+/// same parameters continues from it, and the checkpoint is removed once the run's outputs
+/// are written. Results in job order.
 fn run_jobs(
     jobs: Vec<(String, Params)>,
     o: &RunOptions,
@@ -946,17 +954,8 @@ fn run_jobs(
                             (sim, next)
                         }
                     };
-                    let breakdown_drawn = matches!(
-                        &sim.scene,
-                        hbsfrac::scenes::SceneState::Hf(h) if h.breakdown
-                    );
-                    let mut w = Watch {
-                        checkpoint: Some((every, next, path.clone())),
-                        pictures: Vec::new(),
-                        next_picture: 0,
-                        breakdown_drawn,
-                        out: dir.clone(),
-                    };
+                    let checkpoint = Some((every, next, path.clone()));
+                    let mut w = Watch::new(&sim, checkpoint, Vec::new(), dir.clone());
                     let (sim, s) = run_watched(sim, &mut w, true)?;
                     hbsfrac::io::write_outputs(&dir, &sim, &s)?;
                     if path.exists() {
