@@ -384,9 +384,9 @@ pub struct FluidParams {
     pub k0: f64,
     /// Tokyo-model exponent N in k = k0*(1 - Sh)^N.
     pub tokyo_exponent: f64,
-    /// One Sh-independent factor on the initial aperture from the a0 formula, fitted so that
-    /// the permeability measured by steady flow matches the target at Sh = 0
-    /// (docs/fluid.md). 1 is the raw formula.
+    /// One Sh-independent factor on the initial aperture from the a0 formula (after its
+    /// effective-medium correction for compression), fitted so that the permeability measured
+    /// by steady flow matches the target at Sh = 0 (docs/fluid.md). 1 is no factor.
     pub aperture_factor: f64,
     /// Dynamic viscosity mu_f (Pa s).
     pub viscosity: f64,
@@ -428,9 +428,9 @@ impl Default for FluidParams {
         FluidParams {
             k0: 1e-13,
             tokyo_exponent: 2.5,
-            // fitted at Sh = 0 (measured/target 0.12-0.13 at factor 1 on 4 and 6 mm samples,
-            // seeds 1 and 3; docs/fluid.md)
-            aperture_factor: 2.0,
+            // fitted at Sh = 0 (sqrt(kx*ky)/target 0.289 and 0.293 at factor 1 on the 4 mm
+            // samples of seeds 1 and 2, so 1.508; docs/fluid.md)
+            aperture_factor: 1.5,
             viscosity: 1e-3,
             bulk_modulus: 2.2e9,
             kf_scale: k.kf_scale,

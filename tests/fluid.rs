@@ -173,13 +173,29 @@ fn merging_conserves_fluid_mass() {
 /// Permeability by steady flow across consolidated samples against k0*(1 - Sh)^2.5: the raw
 /// ratio of the a0 formula is reported, one Sh-independent aperture factor is fitted at Sh = 0
 /// (seeds 1, 2), and with it the measured permeability at Sh = 0.5 on other seeds (3, 4) is
-/// compared with the target. The issue asks for 15 %; the model gives 18 and 23 % low at
-/// Sh = 0.5 on these seeds (16-20 % on 6 mm samples; docs/fluid.md), so this test holds it to
-/// 25 % and the gap is reported as open, not hidden.
+/// compared with the target, within the issue's 15 % (the model gives 4 % high on these seeds;
+/// docs/fluid.md). The measured permeability is sqrt(kx*ky), the scalar of the sample made
+/// anisotropic by sigma_y > sigma_x; kx and ky are steady flows across x and across y.
 #[test]
 fn permeability_meets_the_tokyo_target_with_one_factor() {
     use hbsfrac::fluid::permeability::{fit_factor, measure};
     let size = 4e-3;
+    let show = |what: &str, r: &hbsfrac::fluid::permeability::PermeabilityPoint| {
+        eprintln!(
+            "{what} Sh {:.3} seed {}: a0 {:.3e} m (formula {:.3e}), kx {:.3e} ky {:.3e} \
+             sqrt(kx ky) {:.3e} vs target {:.3e} (ratio {:.3})",
+            r.hydrate_saturation,
+            r.seed,
+            r.initial_aperture_m,
+            r.formula_aperture_m,
+            r.measured_x_m2,
+            r.measured_y_m2,
+            r.measured_m2,
+            r.target_m2,
+            r.ratio()
+        );
+    };
+    // the raw ratio: no factor
     let mut raw = Vec::new();
     for seed in [1, 2] {
         let mut p = Params::default();
@@ -188,34 +204,26 @@ fn permeability_meets_the_tokyo_target_with_one_factor() {
         raw.extend(measure(&p, size, &[1.0]).unwrap());
     }
     for r in &raw {
-        eprintln!(
-            "Sh {:.3} seed {}: a0 {:.3e} m, k {:.3e} vs target {:.3e} (raw ratio {:.3})",
-            r.hydrate_saturation,
-            r.seed,
-            r.initial_aperture_m,
-            r.measured_m2,
-            r.target_m2,
-            r.ratio()
-        );
+        show("raw", r);
         assert!(r.measured_m2 > 0.0 && r.ratio().is_finite());
+        // the consolidated sample is anisotropic: sigma_y > sigma_x narrows the pipes of
+        // the contacts pressed along y, which carry the flow across x
+        assert!(r.measured_y_m2 > 1.2 * r.measured_x_m2, "ky/kx");
     }
     let f = fit_factor(&raw);
-    eprintln!("fitted aperture factor {f:.4}");
+    eprintln!(
+        "fitted aperture factor {f:.4} (default {})",
+        Params::default().fluid.aperture_factor
+    );
     assert!(f > 0.2 && f < 5.0, "factor {f}");
     for seed in [3, 4] {
         let mut p = Params::default();
         p.sample.hydrate_saturation = 0.5;
         p.seed = seed;
         let m = &measure(&p, size, &[f]).unwrap()[0];
-        eprintln!(
-            "Sh {:.3} seed {seed}: k {:.3e} vs target {:.3e} (ratio {:.3})",
-            m.hydrate_saturation,
-            m.measured_m2,
-            m.target_m2,
-            m.ratio()
-        );
+        show("fitted", m);
         assert!(
-            (m.ratio() - 1.0).abs() < 0.25,
+            (m.ratio() - 1.0).abs() < 0.15,
             "Sh 0.5 seed {seed}: measured/target = {:.3}",
             m.ratio()
         );

@@ -61,7 +61,14 @@ fn small_sample_breaks_down_and_fractures_along_the_largest_stress() {
             "fluid balance {:e}",
             h.fluid_balance_error
         );
-        assert!(h.injected_volume_m3 > 0.0 && h.drained_volume_m3 > 0.0);
+        // the drained walls may give water as well as take it: before the injected water
+        // reaches them, the sample dilating under the hole pressure draws some in
+        eprintln!(
+            "injected {:e} drained {:e}",
+            h.injected_volume_m3, h.drained_volume_m3
+        );
+        assert!(h.injected_volume_m3 > 0.0);
+        assert!(h.drained_volume_m3.abs() < h.injected_volume_m3);
         // cracks and AE count from the start of injection
         assert_eq!(h.ae_counts.iter().sum::<u64>(), s.cracks.total);
         if let SceneState::Hf(hf) = &sim.scene {

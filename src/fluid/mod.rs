@@ -176,7 +176,6 @@ impl Fluid {
         }
         let sum_r2: f64 = w.p.radius.iter().map(|r| r * r).sum();
         let sum_lp: f64 = pp_pipes.iter().map(|p| p.0).sum();
-        let k_target = params.k0 * libm::pow(1.0 - sh, params.tokyo_exponent);
         let formula_a0 = initial_aperture(params.k0, sh, params.tokyo_exponent, sum_r2, sum_lp);
         if !(formula_a0.is_finite() && formula_a0 > 0.0 && f0.is_finite() && f0 > 0.0) {
             return Err(Error::NotConverged {
@@ -186,16 +185,14 @@ impl Fluid {
                 ),
             });
         }
-        // a0 such that the consolidated network's compressed apertures satisfy the
-        // permeability formula, sum Lp*(a0*F0/(Fn + F0))^3 = 12*pi*k*sum r^2 (the surface
-        // gaps of pairs bonded apart are left out: they add to a0, not scale it)
+        // a0 such that the consolidated network, its apertures narrowed by compression,
+        // conducts as the network of the formula does (every aperture a0_formula), both taken
+        // as random networks in Kirkpatrick's effective medium (docs/fluid.md). The surface
+        // gaps of pairs bonded apart are left out: they add to a0, not scale it.
+        let z = 2.0 * pp_pipes.len() as f64 / topo.domains() as f64;
         let a0 = params.aperture_factor
-            * consolidated_aperture(
-                &pp_pipes,
-                f0,
-                12.0 * std::f64::consts::PI * k_target * sum_r2,
-            )
-            .unwrap_or(formula_a0);
+            * formula_a0
+            * compression_aperture_gain(&pp_pipes, f0, z).unwrap_or(1.0);
         let mut f = Fluid {
             params: params.clone(),
             a0,
@@ -789,38 +786,38 @@ impl Fluid {
         }
     }
 
-    /// Steady-state permeability across x (m^2): the domains at the left wall held at `dp`,
-    /// those at the right wall at 0, top and bottom impermeable. Darcy in 2D with unit
-    /// thickness: q = (k/mu) * dp/L * H.
-    pub fn permeability_x(&mut self, w: &World, dp: f64) -> Result<f64> {
+    /// Steady-state permeability along `axis` (0: x, 1: y; m^2): the domains at the wall
+    /// where the axis starts held at `dp`, those at the opposite wall at 0, the two other
+    /// walls impermeable. Darcy in 2D with unit thickness: q = (k/mu) * dp/L * H.
+    pub fn permeability(&mut self, w: &World, dp: f64, axis: usize) -> Result<f64> {
+        if axis > 1 {
+            return Err(Error::param("axis", axis, "0 (x) or 1 (y)"));
+        }
         self.refresh_contact_index(w);
         self.conductances(w);
         let nd = self.dom.len();
-        let mut left = vec![false; nd];
-        let mut right = vec![false; nd];
+        let (lo_wall, hi_wall) = (2 * axis as u8, 2 * axis as u8 + 1);
+        let mut inlet = vec![false; nd];
+        let mut outlet = vec![false; nd];
         for d in 0..nd {
             for e in self.topo.entries_of(d) {
-                if let Vert::Wall(k, _) = e.v {
-                    if k == 0 {
-                        left[d] = true;
-                    } else if k == 1 {
-                        right[d] = true;
-                    }
-                }
-                if let Vert::Corner(a, _) = e.v {
-                    if a == 0 {
-                        left[d] = true;
-                    } else {
-                        right[d] = true;
-                    }
+                let k = match e.v {
+                    Vert::Wall(k, _) => k,
+                    Vert::Corner(a, b) => [a, b][axis],
+                    _ => continue,
+                };
+                if k == lo_wall {
+                    inlet[d] = true;
+                } else if k == hi_wall {
+                    outlet[d] = true;
                 }
             }
         }
         let fixed: Vec<Option<f64>> = (0..nd)
             .map(|d| {
-                if left[d] {
+                if inlet[d] {
                     Some(dp)
-                } else if right[d] {
+                } else if outlet[d] {
                     Some(0.0)
                 } else {
                     None
@@ -831,14 +828,15 @@ impl Fluid {
         let mut q = 0.0;
         for pp in &self.pipes {
             let (a, b) = (pp.a as usize, pp.b as usize);
-            if left[a] && !left[b] {
+            if inlet[a] && !inlet[b] {
                 q += pp.c * (p[a] - p[b]);
-            } else if left[b] && !left[a] {
+            } else if inlet[b] && !inlet[a] {
                 q += pp.c * (p[b] - p[a]);
             }
         }
-        let len = w.walls[1].pos - w.walls[0].pos;
-        let h = w.walls[3].pos - w.walls[2].pos;
+        let across = 2 * (1 - axis);
+        let len = w.walls[hi_wall as usize].pos - w.walls[lo_wall as usize].pos;
+        let h = w.walls[across + 1].pos - w.walls[across].pos;
         Ok(self.params.viscosity * q * len / (h * dp))
     }
 
@@ -857,45 +855,61 @@ impl Fluid {
     }
 }
 
-/// Solve `sum Lp*a_i(a0)^3 = target` for a0, with the compressed law
-/// `a_i = a0*F0/(max(Fn_i, 0) + F0)` (monotone in a0): Newton, safeguarded by bisection.
-pub fn consolidated_aperture(pipes: &[(f64, f64, f64)], f0: f64, target: f64) -> Option<f64> {
-    if pipes.is_empty() || target.is_nan() || target <= 0.0 {
+/// Kirkpatrick's effective-medium conductance of a random network of conductances `g` whose
+/// nodes have mean coordination `z`: the g_m with `sum_i (g_i - g_m)/(g_i + (z/2 - 1)*g_m) = 0`
+/// (S. Kirkpatrick, Rev. Mod. Phys. 45, 574, 1973). Each term falls as g_m rises, so the root
+/// is bracketed by the smallest and largest g_i and found by bisection (in log g_m). `None`
+/// for an empty set, a non-positive or non-finite conductance, or z <= 2 (no connected
+/// network in the effective medium).
+pub fn effective_medium_conductance(g: &[f64], z: f64) -> Option<f64> {
+    let c = z / 2.0 - 1.0;
+    if g.is_empty() || !(c > 0.0 && c.is_finite()) {
         return None;
     }
-    let g = |a0: f64| -> (f64, f64) {
-        let (mut v, mut dv) = (0.0, 0.0);
-        for &(lp, _gap, fnc) in pipes {
-            let a = aperture(a0, f0, -1.0, fnc);
-            let da = a / a0;
-            v += lp * a * a * a;
-            dv += 3.0 * lp * a * a * da;
+    let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+    for &gi in g {
+        if !(gi > 0.0 && gi.is_finite()) {
+            return None;
         }
-        (v - target, dv)
-    };
-    let sum_lp: f64 = pipes.iter().map(|p| p.0).sum();
-    let (mut lo, mut hi) = (0.0f64, libm::cbrt(target / sum_lp) * 64.0);
-    if g(hi).0 < 0.0 {
-        return None;
+        lo = lo.min(gi);
+        hi = hi.max(gi);
     }
-    let mut a = libm::cbrt(target / sum_lp);
-    for _ in 0..200 {
-        let (v, dv) = g(a);
-        if v.abs() <= 1e-13 * target {
-            return Some(a);
+    let residual = |gm: f64| g.iter().map(|&gi| (gi - gm) / (gi + c * gm)).sum::<f64>();
+    while hi > lo * (1.0 + 1e-14) {
+        let mid = libm::sqrt(lo * hi);
+        if !(mid > lo && mid < hi) {
+            break;
         }
-        if v > 0.0 {
-            hi = a;
+        if residual(mid) > 0.0 {
+            lo = mid;
         } else {
-            lo = a;
+            hi = mid;
         }
-        let mut next = a - v / dv;
-        if !(next > lo && next < hi) {
-            next = 0.5 * (lo + hi);
-        }
-        a = next;
     }
-    Some(a)
+    Some(libm::sqrt(lo * hi))
+}
+
+/// The factor by which a0 must exceed the formula's aperture so that the compressed network
+/// conducts as the uncompressed one: with pair pipes `(Lp, gap, Fn)`, each compressed
+/// aperture `a0*s_i`, `s_i = F0/(max(Fn_i, 0) + F0)`, and the conductance `a^3/(12*mu*Lp)`,
+/// the effective-medium conductance scales as a0^3, so the factor is
+/// `[G_em(1/Lp) / G_em(s^3/Lp)]^(1/3)` at the network's coordination `z` (1 when nothing
+/// is compressed).
+pub fn compression_aperture_gain(pipes: &[(f64, f64, f64)], f0: f64, z: f64) -> Option<f64> {
+    if !(f0 > 0.0 && f0.is_finite()) {
+        return None;
+    }
+    let open: Vec<f64> = pipes.iter().map(|&(lp, _, _)| 1.0 / lp).collect();
+    let compressed: Vec<f64> = pipes
+        .iter()
+        .map(|&(lp, _, fnc)| {
+            let s = f0 / (fnc.max(0.0) + f0);
+            s * s * s / lp
+        })
+        .collect();
+    let ratio =
+        effective_medium_conductance(&open, z)? / effective_medium_conductance(&compressed, z)?;
+    Some(libm::cbrt(ratio))
 }
 
 /// Mean compressive normal force over the touching contacts (N per metre).

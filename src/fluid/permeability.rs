@@ -16,7 +16,12 @@ pub struct PermeabilityPoint {
     pub initial_aperture_m: f64,
     /// a0 of the formula taken literally (every aperture equal to a0).
     pub formula_aperture_m: f64,
+    /// sqrt(kx*ky): the scalar permeability of the (stress-anisotropic) sample, the one a
+    /// radial flow around a well sees.
     pub measured_m2: f64,
+    /// Permeability across x and across y.
+    pub measured_x_m2: f64,
+    pub measured_y_m2: f64,
     pub target_m2: f64,
 }
 
@@ -27,7 +32,8 @@ impl PermeabilityPoint {
 }
 
 /// Prepare a bonded square sample of side `size`, consolidate it to the hf in-situ stresses
-/// (no hole), and measure its permeability across x at each aperture factor in `factors`.
+/// (no hole), and measure its permeability across x and across y at each aperture factor in
+/// `factors`.
 pub fn measure(params: &Params, size: f64, factors: &[f64]) -> Result<Vec<PermeabilityPoint>> {
     let s = sample::prepare_bonded(params, size, size)?;
     let sh = s.hydrate_saturation;
@@ -47,14 +53,17 @@ pub fn measure(params: &Params, size: f64, factors: &[f64]) -> Result<Vec<Permea
         fp.boundary = FarBoundary::NoFlow;
         fp.aperture_factor = f;
         let mut fl = Fluid::new(&w, &fp, sh, None, 0.0)?;
-        let k = fl.permeability_x(&w, 1e5)?;
+        let kx = fl.permeability(&w, 1e5, 0)?;
+        let ky = fl.permeability(&w, 1e5, 1)?;
         out.push(PermeabilityPoint {
             hydrate_saturation: sh,
             seed: params.seed,
             aperture_factor: f,
             initial_aperture_m: fl.a0,
             formula_aperture_m: fl.formula_a0,
-            measured_m2: k,
+            measured_m2: libm::sqrt(kx * ky),
+            measured_x_m2: kx,
+            measured_y_m2: ky,
             target_m2: fp.k0 * libm::pow(1.0 - sh, fp.tokyo_exponent),
         });
     }
