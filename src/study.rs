@@ -125,7 +125,7 @@ impl Row {
             fracture_orientation_deg: h.fracture_orientation_deg,
             end_reason: h
                 .end_reason
-                .map(|r| format!("{r:?}"))
+                .map(|r| r.name().to_string())
                 .unwrap_or_else(|| "running".into()),
             steps: s.steps,
             wall_time_s: s.wall_time_s,

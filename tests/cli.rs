@@ -284,6 +284,9 @@ fn study_writes_one_row_per_run() {
         .unwrap();
     let rates: Vec<f64> = rows.iter().map(|r| r[qi].parse().unwrap()).collect();
     assert_eq!(rates, vec![1e-7, 5e-7, 1e-6]);
+    // the end reason by summary.json's name for it
+    let ei = head.iter().position(|c| *c == "end_reason").unwrap();
+    assert!(rows.iter().all(|r| r[ei] == "t-max"), "{csv}");
     assert!(out.join("study.md").exists());
     assert!(std::fs::read(out.join("study.png"))
         .unwrap()

@@ -640,8 +640,10 @@ fn print_table(s: &Summary) {
             ),
         }
         println!(
-            "injection             {:.4e} s, {:.4e} m^3 injected, end: {:?}",
-            h.injection_time_s, h.injected_volume_m3, h.end_reason
+            "injection             {:.4e} s, {:.4e} m^3 injected, end: {}",
+            h.injection_time_s,
+            h.injected_volume_m3,
+            h.end_reason.map_or("running", |r| r.name())
         );
         println!(
             "fracture              extent {:.4} mm, orientation {}",

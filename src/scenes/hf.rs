@@ -45,6 +45,17 @@ pub enum EndReason {
     TMax,
 }
 
+impl EndReason {
+    /// The name `summary.json` gives it (serde's kebab-case), for `study.csv` too.
+    pub fn name(self) -> &'static str {
+        match self {
+            EndReason::AfterBreakdown => "after-breakdown",
+            EndReason::Extent => "extent",
+            EndReason::TMax => "t-max",
+        }
+    }
+}
+
 /// Where the injection rate of each cycle comes from.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum RateInput {
