@@ -170,6 +170,48 @@ fn merging_conserves_fluid_mass() {
     );
 }
 
+/// Kirkpatrick's effective medium against its closed forms: a uniform network is itself; on a
+/// square lattice (z = 4) a 50/50 mix of two conductances gives their geometric mean exactly;
+/// a fraction p of unit bonds among near-zero ones gives (p*z/2 - 1)/(z/2 - 1); no network
+/// for z <= 2. The aperture gain is 1 with no compression and scales a uniform narrowing back.
+#[test]
+fn effective_medium_meets_its_closed_forms() {
+    use hbsfrac::fluid::{compression_aperture_gain, effective_medium_conductance as em};
+    let close = |a: f64, b: f64, tol: f64| (a - b).abs() <= tol * b.abs();
+    assert!(close(em(&[3.0; 10], 3.3).unwrap(), 3.0, 1e-13));
+    let mix: Vec<f64> = (0..1000)
+        .map(|k| if k % 2 == 0 { 1e-3 } else { 4.0 })
+        .collect();
+    assert!(close(em(&mix, 4.0).unwrap(), (4e-3f64).sqrt(), 1e-12));
+    for (z, p) in [(3.2, 0.8), (4.0, 0.7), (6.0, 0.5)] {
+        let n = 10_000;
+        let ones = (p * n as f64) as usize;
+        let g: Vec<f64> = (0..n).map(|k| if k < ones { 1.0 } else { 1e-14 }).collect();
+        let expect = (p * z / 2.0 - 1.0) / (z / 2.0 - 1.0);
+        assert!(close(em(&g, z).unwrap(), expect, 1e-6), "z {z} p {p}");
+    }
+    assert!(em(&[1.0, 2.0], 2.0).is_none() && em(&[], 3.0).is_none());
+    assert!(em(&[1.0, 0.0], 3.0).is_none() && em(&[1.0, f64::NAN], 3.0).is_none());
+    // pipes (Lp, gap, Fn): no compressive force, no gain; every force equal to F0 halves
+    // every aperture, and the gain is 2 whatever the lengths
+    let free = [(1e-4, 0.0, 0.0), (2e-4, 0.0, -5.0), (3e-4, 0.0, 0.0)];
+    assert!(close(
+        compression_aperture_gain(&free, 10.0, 3.2).unwrap(),
+        1.0,
+        1e-12
+    ));
+    let pressed = [
+        (1e-4, -1e-7, 10.0),
+        (2e-4, -1e-7, 10.0),
+        (3e-4, -1e-7, 10.0),
+    ];
+    assert!(close(
+        compression_aperture_gain(&pressed, 10.0, 3.2).unwrap(),
+        2.0,
+        1e-12
+    ));
+}
+
 /// Permeability by steady flow across consolidated samples against k0*(1 - Sh)^2.5: the raw
 /// ratio of the a0 formula is reported, one Sh-independent aperture factor is fitted at Sh = 0
 /// (seeds 1, 2), and with it the measured permeability at Sh = 0.5 on other seeds (3, 4) is

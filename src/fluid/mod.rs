@@ -68,7 +68,9 @@ pub struct Fluid {
     /// Initial hydraulic aperture a0 (m) and the aperture-halving normal force F0 (N/m).
     pub a0: f64,
     /// a0 from the permeability formula taken literally (all apertures equal to a0), for
-    /// reference; `a0` makes the formula hold for the consolidated network's own apertures.
+    /// reference; `a0` is the aperture at which the consolidated network, narrowed by
+    /// compression, conducts as the formula's network does (effective medium), times
+    /// `aperture_factor`.
     pub formula_a0: f64,
     pub f0: f64,
     pub hole_centre: Option<Vec2>,
