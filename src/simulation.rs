@@ -58,6 +58,25 @@ pub struct Provenance {
     pub threads: usize,
 }
 
+impl Provenance {
+    /// This build's provenance, for a run on `threads` threads.
+    pub fn of_this_build(threads: usize) -> Self {
+        Provenance {
+            version: env!("CARGO_PKG_VERSION").to_string(),
+            commit: option_env!("HBSFRAC_GIT_COMMIT")
+                .unwrap_or("unknown")
+                .to_string(),
+            threads,
+        }
+    }
+
+    /// Whether the run was made by this build (the same version and commit).
+    pub fn is_this_build(&self) -> bool {
+        let me = Self::of_this_build(self.threads);
+        self.version == me.version && self.commit == me.commit
+    }
+}
+
 /// The result of a run (written as `summary.json`).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Summary {
@@ -544,13 +563,7 @@ impl Simulation {
             scene: self.params.scene.name().to_string(),
             seed: self.params.seed,
             params: self.params.clone(),
-            provenance: Provenance {
-                version: env!("CARGO_PKG_VERSION").to_string(),
-                commit: option_env!("HBSFRAC_GIT_COMMIT")
-                    .unwrap_or("unknown")
-                    .to_string(),
-                threads: self.threads,
-            },
+            provenance: Provenance::of_this_build(self.threads),
             sample: self.sample.clone(),
             particles: self.world.p.len(),
             debris_removed: self.debris,

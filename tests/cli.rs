@@ -245,14 +245,15 @@ fn hf_run_writes_its_outputs() {
 fn study_writes_one_row_per_run() {
     let out = tmp("study");
     let study = || {
-        let st = bin()
+        let o = bin()
             .args(["study", "rate", "--seeds", "1", "--jobs", "2"])
             .args(["--width", "3e-3", "--height", "3e-3", "--t-max", "5e-5"])
             .arg("--out")
             .arg(&out)
-            .status()
+            .output()
             .unwrap();
-        assert!(st.success());
+        assert!(o.status.success());
+        String::from_utf8_lossy(&o.stderr).to_string()
     };
     study();
     let csv = std::fs::read_to_string(out.join("study.csv")).unwrap();
@@ -295,6 +296,20 @@ fn study_writes_one_row_per_run() {
     // wall_time_s column would differ for a rerun)
     study();
     assert_eq!(std::fs::read_to_string(out.join("study.csv")).unwrap(), csv);
+    // a run finished by another build is run again, and says so
+    let run = std::fs::read_dir(out.join("runs"))
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
+    let mut v = summary(&run);
+    let mine = v["provenance"]["commit"].clone();
+    v["provenance"]["commit"] = "another-build".into();
+    std::fs::write(run.join("summary.json"), v.to_string()).unwrap();
+    let err = study();
+    assert!(err.contains("finished by another build"), "{err}");
+    assert_eq!(summary(&run)["provenance"]["commit"], mine);
 }
 
 /// A study run with `--checkpoint-every`, killed part-way and started again with the same
