@@ -1,4 +1,5 @@
-//! Build script: (1) records the git commit for the provenance of every summary.json;
+//! Build script: (1) records the git commit and a hash of the sources for the provenance of
+//! every summary.json;
 //! (2) reads the FMI contract `modelDescription/modelDescription.xml` and generates the
 //! value-reference table and GUID used by `src/fmi` (`$OUT_DIR/fmi_model.rs`). The build fails
 //! when the XML breaks a rule the adapter relies on (unique value references per type, start
@@ -12,7 +13,51 @@ use std::fmt::Write as _;
 
 fn main() {
     commit();
+    source_hash();
     fmi_model();
+}
+
+/// FNV-1a over the paths and contents of what the model is built from (src/, the manifest,
+/// the lock file, this script, the FMI contract), so that a summary can say whether this
+/// build's code made it whatever the commit (a commit of docs alone changes nothing here).
+fn source_hash() {
+    fn walk(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
+        let Ok(rd) = std::fs::read_dir(dir) else {
+            return;
+        };
+        for e in rd.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                walk(&p, out);
+            } else {
+                out.push(p);
+            }
+        }
+    }
+    let mut files = Vec::new();
+    walk(std::path::Path::new("src"), &mut files);
+    for f in [
+        "Cargo.toml",
+        "Cargo.lock",
+        "build.rs",
+        "modelDescription/modelDescription.xml",
+    ] {
+        files.push(f.into());
+    }
+    files.sort();
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for f in &files {
+        let bytes = std::fs::read(f).unwrap_or_default();
+        for b in f.to_string_lossy().bytes().chain([0u8]).chain(bytes) {
+            h ^= b as u64;
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    println!("cargo:rustc-env=HBSFRAC_SOURCE_HASH={h:016x}");
+    println!("cargo:rerun-if-changed=src");
+    println!("cargo:rerun-if-changed=Cargo.toml");
+    println!("cargo:rerun-if-changed=Cargo.lock");
+    println!("cargo:rerun-if-changed=build.rs");
 }
 
 fn commit() {

@@ -55,6 +55,10 @@ pub struct SampleInfo {
 pub struct Provenance {
     pub version: String,
     pub commit: String,
+    /// A hash of the sources the build was made from (src/, manifest, lock file, build
+    /// script, FMI contract): the same code whatever the commit.
+    #[serde(default)]
+    pub source: String,
     pub threads: usize,
 }
 
@@ -66,14 +70,16 @@ impl Provenance {
             commit: option_env!("HBSFRAC_GIT_COMMIT")
                 .unwrap_or("unknown")
                 .to_string(),
+            source: env!("HBSFRAC_SOURCE_HASH").to_string(),
             threads,
         }
     }
 
-    /// Whether the run was made by this build (the same version and commit).
+    /// Whether the run was made by this code: the same version and source hash (a build
+    /// from another commit with the same sources counts as this one).
     pub fn is_this_build(&self) -> bool {
         let me = Self::of_this_build(self.threads);
-        self.version == me.version && self.commit == me.commit
+        self.version == me.version && self.source == me.source
     }
 }
 

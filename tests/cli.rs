@@ -304,12 +304,13 @@ fn study_writes_one_row_per_run() {
         .unwrap()
         .path();
     let mut v = summary(&run);
-    let mine = v["provenance"]["commit"].clone();
-    v["provenance"]["commit"] = "another-build".into();
+    let mine = v["provenance"]["source"].clone();
+    assert_eq!(mine.as_str().map(str::len), Some(16), "{v}");
+    v["provenance"]["source"] = "0123456789abcdef".into();
     std::fs::write(run.join("summary.json"), v.to_string()).unwrap();
     let err = study();
     assert!(err.contains("finished by another build"), "{err}");
-    assert_eq!(summary(&run)["provenance"]["commit"], mine);
+    assert_eq!(summary(&run)["provenance"]["source"], mine);
 }
 
 /// A study run with `--checkpoint-every`, killed part-way and started again with the same

@@ -97,8 +97,8 @@ struct StudyArgs {
     #[arg(long, default_value_t = 1.0)]
     rate_scale: f64,
     /// Each run writes a checkpoint (`runs/<name>/checkpoint.bin`) every this much injection
-    /// time (s). The same command run again skips the runs this build has finished (a run
-    /// finished by another build is run again) and continues the interrupted ones from their
+    /// time (s). The same command run again skips the runs this code has finished (a run
+    /// finished by a build of other sources is run again) and continues the interrupted ones from their
     /// checkpoints, to the same numbers; a finished run's checkpoint is removed.
     #[arg(long)]
     checkpoint_every: Option<f64>,
@@ -887,8 +887,9 @@ fn checkpoint_interval(every: Option<f64>) -> Result<Option<f64>, Error> {
 
 /// Run `jobs` (name, parameters) on `workers` threads, one thread per run (a run's numbers do
 /// not depend on it), writing each run's outputs into `out/<name>/`. A run whose directory
-/// already holds a finished summary of the same parameters made by this build is read back
-/// instead of run, so an interrupted study resumes (one made by another build is run again). With `checkpoint_every`, each run writes
+/// already holds a finished summary of the same parameters made by this code (source hash) is
+/// read back instead of run, so an interrupted study resumes (one made by other code is run
+/// again). With `checkpoint_every`, each run writes
 /// `out/<name>/checkpoint.bin` at that interval of scene time, a run with a checkpoint of the
 /// same parameters continues from it, and the checkpoint is removed once the run's outputs
 /// are written. Results in job order.
@@ -924,9 +925,9 @@ fn run_jobs(
                     let mut p = p.clone();
                     p.numerics.threads = 1;
                     p.validate()?;
-                    // a finished run of the same parameters by this build is not run again
-                    // (resume); one by another build (other code) is, so that a table never
-                    // mixes the numbers of two versions of the model
+                    // a finished run of the same parameters by this code is not run again
+                    // (resume); one by other code (another source hash) is, so that a table
+                    // never mixes the numbers of two versions of the model
                     let dir = out.join(name);
                     if let Some(s) = std::fs::read_to_string(dir.join("summary.json"))
                         .ok()
@@ -938,8 +939,8 @@ fn run_jobs(
                             return Ok(s);
                         }
                         eprintln!(
-                            "{name}: finished by another build (version {}, commit {}); running it again",
-                            s.provenance.version, s.provenance.commit
+                            "{name}: finished by another build (version {}, commit {}, sources {}); running it again",
+                            s.provenance.version, s.provenance.commit, s.provenance.source
                         );
                     }
                     let Some(every) = checkpoint_every else {
