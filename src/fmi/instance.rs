@@ -678,8 +678,7 @@ impl Instance {
                     let reason = self
                         .hf()
                         .and_then(|(_, h)| h.end_reason)
-                        .map(|r| format!("{r:?}"))
-                        .unwrap_or_default();
+                        .map_or("", |r| r.name());
                     if reached + 0.5 * dt < target {
                         // finished inside the step
                         self.core.last_successful = t0 + reached;
