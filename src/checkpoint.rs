@@ -10,13 +10,15 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 const MAGIC: &str = "hbsfrac checkpoint";
-const FORMAT: u32 = SNAPSHOT_FORMAT * 100 + 1;
+const FORMAT: u32 = SNAPSHOT_FORMAT * 100 + 2;
 
 #[derive(Serialize, Deserialize)]
 struct Header {
     magic: String,
     format: u32,
     version: String,
+    /// The source hash of the build that wrote it ([`crate::simulation::Provenance`]).
+    source: String,
 }
 
 /// A checkpoint: the simulation, the checkpoint interval and the next checkpoint time (scene
@@ -27,6 +29,19 @@ pub struct Checkpoint {
     pub every: f64,
     pub next: f64,
     pub out: PathBuf,
+    /// The source hash of the build that wrote it (read from the header; a written
+    /// checkpoint always carries this build's).
+    #[serde(skip)]
+    pub source: String,
+}
+
+impl Checkpoint {
+    /// Whether this code wrote it (the same source hash): a checkpoint of other code holds
+    /// state that code made (the network's a0, for one), so continuing it would mix two
+    /// versions of the model.
+    pub fn is_this_build(&self) -> bool {
+        self.source == env!("HBSFRAC_SOURCE_HASH")
+    }
 }
 
 fn data(path: &Path, what: impl Into<String>) -> Error {
@@ -43,6 +58,7 @@ pub fn write(path: &Path, c: &Checkpoint) -> Result<()> {
         magic: MAGIC.into(),
         format: FORMAT,
         version: env!("CARGO_PKG_VERSION").into(),
+        source: env!("HBSFRAC_SOURCE_HASH").into(),
     };
     let mut bytes = o
         .serialize(&header)
@@ -72,7 +88,7 @@ pub fn read(path: &Path) -> Result<Checkpoint> {
             ),
         ));
     }
-    let c: Checkpoint = o.deserialize_from(&mut cur).map_err(|e| {
+    let mut c: Checkpoint = o.deserialize_from(&mut cur).map_err(|e| {
         data(
             path,
             format!("the checkpoint is damaged or truncated ({e}); the run cannot resume from it"),
@@ -81,5 +97,6 @@ pub fn read(path: &Path) -> Result<Checkpoint> {
     if cur.position() as usize != bytes.len() {
         return Err(data(path, "the checkpoint has trailing bytes (damaged)"));
     }
+    c.source = header.source;
     Ok(c)
 }

@@ -428,8 +428,8 @@ impl Default for FluidParams {
         FluidParams {
             k0: 1e-13,
             tokyo_exponent: 2.5,
-            // fitted at Sh = 0 (sqrt(kx*ky)/target 0.289 and 0.293 at factor 1 on the 4 mm
-            // samples of seeds 1 and 2, so 1.508; docs/fluid.md)
+            // fitted at Sh = 0 (sqrt(kx*ky)/target 0.293 and 0.289 at factor 1 on the 4 mm
+            // samples of seeds 1 and 2, so 1.509; docs/fluid.md)
             aperture_factor: 1.5,
             viscosity: 1e-3,
             bulk_modulus: 2.2e9,

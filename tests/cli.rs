@@ -524,6 +524,34 @@ fn checkpoint_resume_is_bitwise_and_bad_checkpoints_are_refused() {
         .unwrap();
     assert!(st.success());
     assert_eq!(summary(&again)["state_hash"], a["state_hash"]);
+    // a checkpoint written by other sources (its header's source hash changed) resumes
+    // with a warning that says so
+    let src = a["provenance"]["source"]
+        .as_str()
+        .unwrap()
+        .as_bytes()
+        .to_vec();
+    let at = bytes
+        .windows(src.len())
+        .position(|w| w == &src[..])
+        .expect("the header carries the source hash");
+    let mut other = bytes.clone();
+    other[at..at + src.len()].copy_from_slice(b"0123456789abcdef");
+    let other_ck = cut.join("other_sources.bin");
+    std::fs::write(&other_ck, &other).unwrap();
+    let out = bin()
+        .args(["resume", "--quiet", "--out"])
+        .arg(tmp("other_sources"))
+        .arg(&other_ck)
+        .env("HBSFRAC_CACHE_DIR", &cache)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let msg = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        msg.contains("a build of other sources (0123456789abcdef)"),
+        "{msg}"
+    );
 
     // a new t_max on resuming: at or before the checkpoint's time the run ends at once,
     // with the outputs of that moment; a bad value is refused and names the flag
@@ -659,6 +687,24 @@ fn scene_files_round_trip_and_bad_ones_name_the_key() {
                 .unwrap();
             assert!(o.status.success(), "{}", f.display());
             assert_eq!(o.stdout, std::fs::read(&f).unwrap(), "{}", f.display());
+            // and it is what this build's defaults give for that point (studies/README.md
+            // regenerates them), so a changed default cannot leave the files behind
+            let stem = f.file_stem().unwrap().to_str().unwrap();
+            let (flag, value) = match sub {
+                "saturation" => ("--sh", stem.trim_start_matches("sh")),
+                "stress" => ("--sigma-x", stem.trim_start_matches("sigma_x")),
+                _ => ("--rate", stem.trim_start_matches('q')),
+            };
+            let fresh = bin()
+                .args(["run", flag, value, "--print-scene"])
+                .output()
+                .unwrap();
+            assert_eq!(
+                String::from_utf8_lossy(&fresh.stdout),
+                String::from_utf8_lossy(&o.stdout),
+                "{} is not this build's scene for {flag} {value}",
+                f.display()
+            );
             n += 1;
         }
     }

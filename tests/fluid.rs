@@ -185,7 +185,7 @@ fn effective_medium_meets_its_closed_forms() {
     assert!(close(em(&mix, 4.0).unwrap(), (4e-3f64).sqrt(), 1e-12));
     for (z, p) in [(3.2, 0.8), (4.0, 0.7), (6.0, 0.5)] {
         let n = 10_000;
-        let ones = (p * n as f64) as usize;
+        let ones = (p * n as f64).round() as usize;
         let g: Vec<f64> = (0..n).map(|k| if k < ones { 1.0 } else { 1e-14 }).collect();
         let expect = (p * z / 2.0 - 1.0) / (z / 2.0 - 1.0);
         assert!(close(em(&g, z).unwrap(), expect, 1e-6), "z {z} p {p}");
@@ -253,11 +253,10 @@ fn permeability_meets_the_tokyo_target_with_one_factor() {
         assert!(r.measured_y_m2 > 1.2 * r.measured_x_m2, "ky/kx");
     }
     let f = fit_factor(&raw);
-    eprintln!(
-        "fitted aperture factor {f:.4} (default {})",
-        Params::default().fluid.aperture_factor
-    );
-    assert!(f > 0.2 && f < 5.0, "factor {f}");
+    let default = Params::default().fluid.aperture_factor;
+    eprintln!("fitted aperture factor {f:.4} (default {default})");
+    // the default is this fit, rounded
+    assert!((f - default).abs() < 0.02, "factor {f}, default {default}");
     for seed in [3, 4] {
         let mut p = Params::default();
         p.sample.hydrate_saturation = 0.5;

@@ -399,7 +399,7 @@ pub fn run(point: &str, p: Params) -> Result<RunResult> {
         breakdown_time_s: h.breakdown_time_s,
         peak_pressure_pa: h.peak_pressure_pa,
         cracks: s.cracks.total,
-        end_reason: h.end_reason.map(|e| format!("{e:?}")),
+        end_reason: h.end_reason.map(|e| e.name().to_string()),
         steps: s.steps,
         dt_s: s.dt_s,
         cpu_time_s: cpu,

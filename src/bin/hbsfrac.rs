@@ -278,6 +278,7 @@ impl hbsfrac::simulation::Observer for Watch {
                         every: *every,
                         next: n,
                         out: self.out.clone(),
+                        source: String::new(),
                     },
                 )?;
             }
@@ -737,6 +738,14 @@ fn cmd_run(mut a: RunArgs) -> Result<(), Error> {
 
 fn cmd_resume(a: ResumeArgs) -> Result<(), Error> {
     let c = hbsfrac::checkpoint::read(&a.checkpoint)?;
+    if !c.is_this_build() {
+        eprintln!(
+            "warning: {} was written by a build of other sources ({}); the run continues with \
+             this build's code on the state that one made",
+            a.checkpoint.display(),
+            or_none(&c.source)
+        );
+    }
     let out = a.out.unwrap_or(c.out.clone());
     let mut sim = Simulation::from_snapshot(c.snapshot)?;
     if let Some(t) = a.t_max {
@@ -885,6 +894,15 @@ fn checkpoint_interval(every: Option<f64>) -> Result<Option<f64>, Error> {
     }
 }
 
+/// A source hash for a message ("(none)" for files written before builds recorded one).
+fn or_none(source: &str) -> &str {
+    if source.is_empty() {
+        "(none)"
+    } else {
+        source
+    }
+}
+
 /// Run `jobs` (name, parameters) on `workers` threads, one thread per run (a run's numbers do
 /// not depend on it), writing each run's outputs into `out/<name>/`. A run whose directory
 /// already holds a finished summary of the same parameters made by this code (source hash) is
@@ -940,7 +958,9 @@ fn run_jobs(
                         }
                         eprintln!(
                             "{name}: finished by another build (version {}, commit {}, sources {}); running it again",
-                            s.provenance.version, s.provenance.commit, s.provenance.source
+                            s.provenance.version,
+                            s.provenance.commit,
+                            or_none(&s.provenance.source)
                         );
                     }
                     let Some(every) = checkpoint_every else {
@@ -950,10 +970,21 @@ fn run_jobs(
                         return Ok(s);
                     };
                     let path = dir.join("checkpoint.bin");
-                    // a checkpoint of other parameters (or of another build) is not continued
+                    // a checkpoint of other parameters, another format or other code (source
+                    // hash) is not continued: the run starts again
                     let resumed = hbsfrac::checkpoint::read(&path)
                         .ok()
-                        .filter(|c| c.snapshot.params == p);
+                        .filter(|c| c.snapshot.params == p)
+                        .filter(|c| {
+                            let mine = c.is_this_build();
+                            if !mine {
+                                eprintln!(
+                                    "{name}: its checkpoint was written by a build of other sources ({}); starting the run again",
+                                    or_none(&c.source)
+                                );
+                            }
+                            mine
+                        });
                     let (sim, next) = match resumed {
                         Some(c) => {
                             eprintln!("{name}: continuing from its checkpoint");

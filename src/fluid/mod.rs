@@ -192,9 +192,18 @@ impl Fluid {
         // as random networks in Kirkpatrick's effective medium (docs/fluid.md). The surface
         // gaps of pairs bonded apart are left out: they add to a0, not scale it.
         let z = 2.0 * pp_pipes.len() as f64 / topo.domains() as f64;
-        let a0 = params.aperture_factor
-            * formula_a0
-            * compression_aperture_gain(&pp_pipes, f0, z).unwrap_or(1.0);
+        let Some(gain) = compression_aperture_gain(&pp_pipes, f0, z) else {
+            return Err(Error::NotConverged {
+                stage: "pore network".into(),
+                what: format!(
+                    "no effective-medium conductance for the initial aperture ({} pair pipes, \
+                     {} domains, mean coordination {z:.3}: a connected network needs more than 2)",
+                    pp_pipes.len(),
+                    topo.domains()
+                ),
+            });
+        };
+        let a0 = params.aperture_factor * formula_a0 * gain;
         let mut f = Fluid {
             params: params.clone(),
             a0,
@@ -878,7 +887,7 @@ pub fn effective_medium_conductance(g: &[f64], z: f64) -> Option<f64> {
     }
     let residual = |gm: f64| g.iter().map(|&gi| (gi - gm) / (gi + c * gm)).sum::<f64>();
     while hi > lo * (1.0 + 1e-14) {
-        let mid = libm::sqrt(lo * hi);
+        let mid = libm::sqrt(lo) * libm::sqrt(hi);
         if !(mid > lo && mid < hi) {
             break;
         }
@@ -888,7 +897,7 @@ pub fn effective_medium_conductance(g: &[f64], z: f64) -> Option<f64> {
             hi = mid;
         }
     }
-    Some(libm::sqrt(lo * hi))
+    Some(libm::sqrt(lo) * libm::sqrt(hi))
 }
 
 /// The factor by which a0 must exceed the formula's aperture so that the compressed network

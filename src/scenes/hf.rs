@@ -398,6 +398,17 @@ impl Hf {
 mod tests {
     use super::*;
 
+    #[test]
+    fn end_reason_names_are_the_serde_names() {
+        for r in [
+            EndReason::AfterBreakdown,
+            EndReason::Extent,
+            EndReason::TMax,
+        ] {
+            assert_eq!(serde_json::to_value(r).unwrap(), r.name());
+        }
+    }
+
     fn rec(x: f64, y: f64) -> CrackRecord {
         CrackRecord {
             time: 0.0,
