@@ -886,8 +886,9 @@ pub fn effective_medium_conductance(g: &[f64], z: f64) -> Option<f64> {
         hi = hi.max(gi);
     }
     let residual = |gm: f64| g.iter().map(|&gi| (gi - gm) / (gi + c * gm)).sum::<f64>();
+    // (lo*hi stays far from overflow: pipe conductances are of order a^3/Lp ~ 1e-11)
     while hi > lo * (1.0 + 1e-14) {
-        let mid = libm::sqrt(lo) * libm::sqrt(hi);
+        let mid = libm::sqrt(lo * hi);
         if !(mid > lo && mid < hi) {
             break;
         }
@@ -897,7 +898,7 @@ pub fn effective_medium_conductance(g: &[f64], z: f64) -> Option<f64> {
             hi = mid;
         }
     }
-    Some(libm::sqrt(lo) * libm::sqrt(hi))
+    Some(libm::sqrt(lo * hi))
 }
 
 /// The factor by which a0 must exceed the formula's aperture so that the compressed network
