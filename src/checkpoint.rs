@@ -4,7 +4,7 @@
 //! replaced by a partial one; a truncated or foreign file is refused with a message.
 
 use crate::error::{Error, Result};
-use crate::simulation::{bincode_options, Snapshot, SNAPSHOT_FORMAT};
+use crate::simulation::{bincode_options, Snapshot, SNAPSHOT_FORMAT, SOURCE_HASH};
 use bincode::Options as _;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -29,8 +29,8 @@ pub struct Checkpoint {
     pub every: f64,
     pub next: f64,
     pub out: PathBuf,
-    /// The source hash of the build that wrote it (read from the header; a written
-    /// checkpoint always carries this build's).
+    /// The source hash of the build that wrote it, as read from the header (`write` always
+    /// writes this build's, whatever this field holds).
     #[serde(skip)]
     pub source: String,
 }
@@ -40,7 +40,7 @@ impl Checkpoint {
     /// state that code made (the network's a0, for one), so continuing it would mix two
     /// versions of the model.
     pub fn is_this_build(&self) -> bool {
-        self.source == env!("HBSFRAC_SOURCE_HASH")
+        self.source == SOURCE_HASH
     }
 }
 
@@ -58,7 +58,7 @@ pub fn write(path: &Path, c: &Checkpoint) -> Result<()> {
         magic: MAGIC.into(),
         format: FORMAT,
         version: env!("CARGO_PKG_VERSION").into(),
-        source: env!("HBSFRAC_SOURCE_HASH").into(),
+        source: SOURCE_HASH.into(),
     };
     let mut bytes = o
         .serialize(&header)

@@ -62,6 +62,9 @@ pub struct Provenance {
     pub threads: usize,
 }
 
+/// The hash of the sources this build was made from (`build.rs`).
+pub const SOURCE_HASH: &str = env!("HBSFRAC_SOURCE_HASH");
+
 impl Provenance {
     /// This build's provenance, for a run on `threads` threads.
     pub fn of_this_build(threads: usize) -> Self {
@@ -70,7 +73,7 @@ impl Provenance {
             commit: option_env!("HBSFRAC_GIT_COMMIT")
                 .unwrap_or("unknown")
                 .to_string(),
-            source: env!("HBSFRAC_SOURCE_HASH").to_string(),
+            source: SOURCE_HASH.to_string(),
             threads,
         }
     }
@@ -78,8 +81,7 @@ impl Provenance {
     /// Whether the run was made by this code: the same version and source hash (a build
     /// from another commit with the same sources counts as this one).
     pub fn is_this_build(&self) -> bool {
-        let me = Self::of_this_build(self.threads);
-        self.version == me.version && self.source == me.source
+        self.version == env!("CARGO_PKG_VERSION") && self.source == SOURCE_HASH
     }
 }
 

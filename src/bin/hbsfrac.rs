@@ -98,8 +98,8 @@ struct StudyArgs {
     rate_scale: f64,
     /// Each run writes a checkpoint (`runs/<name>/checkpoint.bin`) every this much injection
     /// time (s). The same command run again skips the runs this code has finished (a run
-    /// finished by a build of other sources is run again) and continues the interrupted ones from their
-    /// checkpoints, to the same numbers; a finished run's checkpoint is removed.
+    /// finished by a build of other sources is run again) and continues the interrupted ones
+    /// from their checkpoints, to the same numbers; a finished run's checkpoint is removed.
     #[arg(long)]
     checkpoint_every: Option<f64>,
 }
