@@ -297,6 +297,11 @@
       description="Largest distance from the hole centre of a microcrack of the fracture grown from the hole (the cracks within hole_crack_distance of the hole wall and those within crack_link_distance of one of them, in a chain): the extent the end rule follows">
       <Real unit="m"/>
     </ScalarVariable>
+    <!-- 46 -->
+    <ScalarVariable name="density_scaling_step_factor" valueReference="123" causality="parameter" variability="fixed"
+      description="Density scaling's step as a multiple of the preset's: every grain's inertia raised so that the step is this factor longer (a knob for slow, quasi-static injections such as the paper's rate, docs/accuracy.md; 1: the preset's step). Above 1 only with density scaling (not with the reference preset)">
+      <Real unit="1" min="1" max="100" start="1"/>
+    </ScalarVariable>
   </ModelVariables>
 
   <ModelStructure>

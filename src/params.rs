@@ -273,6 +273,14 @@ pub struct Numerics {
     /// longer than at the injection's start. Preparation and the dry scenes always use the
     /// median.
     pub density_scaling_quantile: f64,
+    /// Under density scaling in the `hf` scene's injection: the step as a multiple of the
+    /// quantile's step above (1 by default). Above 1 every particle's inertia is raised so
+    /// that its own critical step is at least this multiple of the quantile's, and the step
+    /// grows by the same factor: a knob for slow, quasi-static injections (the paper's rate),
+    /// where the pressure rises over a tenth of a second and the grains' inertia plays no
+    /// part until breakdown (its error is measured in docs/accuracy.md). Refused above 1
+    /// without density scaling.
+    pub density_scaling_step_factor: f64,
     /// Verlet skin of the neighbour list, as a fraction of the smallest radius.
     pub skin_fraction: f64,
     /// Worker threads; 0 means all available cores. Results do not depend on it.
@@ -288,6 +296,7 @@ impl Default for Numerics {
             damping: 0.7,
             prep_density_scaling: true,
             density_scaling_quantile: Knobs::preset(Preset::default()).ds_quantile,
+            density_scaling_step_factor: Knobs::preset(Preset::default()).ds_step_factor,
             skin_fraction: 0.3,
             threads: 0,
         }
@@ -610,12 +619,16 @@ impl std::str::FromStr for Preset {
 /// (measured at 0.1 and 0.03; at 1 the hole's wall responds too late: docs/accuracy.md).
 pub const KF_SCALE_MAX_FOR_HIGH_QUANTILE: f64 = 0.1;
 
+/// The largest step factor of density scaling (`numerics.density_scaling_step_factor`).
+pub const MAX_DS_STEP_FACTOR: f64 = 100.0;
+
 /// The numerical knobs a preset sets (the physics is not among them).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Knobs {
     pub dt_safety: f64,
     pub density_scaling: bool,
     pub ds_quantile: f64,
+    pub ds_step_factor: f64,
     pub kf_scale: f64,
     pub method: FluidMethod,
     pub solver_tolerance: f64,
@@ -629,6 +642,7 @@ impl Knobs {
             dt_safety: p.numerics.dt_safety,
             density_scaling: p.hf.density_scaling,
             ds_quantile: p.numerics.density_scaling_quantile,
+            ds_step_factor: p.numerics.density_scaling_step_factor,
             kf_scale: p.fluid.kf_scale,
             method: p.fluid.method,
             solver_tolerance: p.fluid.solver_tolerance,
@@ -642,6 +656,7 @@ impl Knobs {
             dt_safety: 0.5,
             density_scaling: false,
             ds_quantile: 0.5,
+            ds_step_factor: 1.0,
             kf_scale: 1.0,
             method: FluidMethod::Implicit,
             solver_tolerance: 1e-10,
@@ -677,6 +692,7 @@ impl Knobs {
         p.numerics.dt_safety = self.dt_safety;
         p.hf.density_scaling = self.density_scaling;
         p.numerics.density_scaling_quantile = self.ds_quantile;
+        p.numerics.density_scaling_step_factor = self.ds_step_factor;
         p.fluid.kf_scale = self.kf_scale;
         p.fluid.method = self.method;
         p.fluid.solver_tolerance = self.solver_tolerance;
@@ -908,6 +924,13 @@ impl Params {
             1.0,
             true,
         )?;
+        c.range(
+            "density_scaling_step_factor",
+            n.density_scaling_step_factor,
+            1.0,
+            MAX_DS_STEP_FACTOR,
+            false,
+        )?;
         c.range("damping", n.damping, 0.0, 0.99, false)?;
         c.range("skin_fraction", n.skin_fraction, 0.02, 2.0, false)?;
         if n.threads > 1024 {
@@ -968,6 +991,17 @@ impl Params {
                      fluid (set numerics.density_scaling_quantile=0.5, or use --preset accurate)",
                     f.kf_scale
                 ),
+            ));
+        }
+        if self.scene == SceneKind::Hf
+            && !self.hf.density_scaling
+            && self.numerics.density_scaling_step_factor != 1.0
+        {
+            return Err(Error::param(
+                "numerics.density_scaling_step_factor",
+                self.numerics.density_scaling_step_factor,
+                "must be 1 without density scaling (hf.density_scaling = false): the factor \
+                 raises density scaling's step",
             ));
         }
         c.range("p0", f.p0, -1e8, 1e8, false)?;

@@ -239,6 +239,30 @@ fn the_paper_tight_configuration_is_the_documented_flags() {
     }
 }
 
+/// The paper's configuration with the longer step is paper_tight.toml plus the step factor.
+#[test]
+fn the_paper_step10_configuration_is_paper_tight_with_the_step_factor() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/");
+    let params = |args: &[&str]| -> serde_json::Value {
+        let o = bin().args(args).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_slice(&o.stdout).unwrap()
+    };
+    let fast = format!("{dir}paper_tight_step10.toml");
+    let tight = format!("{dir}paper_tight.toml");
+    let from_file = params(&["run", "--params", &fast, "--print-params"]);
+    let from_flags = params(&[
+        "run",
+        "--params",
+        &tight,
+        "--set",
+        "numerics.density_scaling_step_factor=10",
+        "--print-params",
+    ]);
+    assert_eq!(from_file, from_flags);
+    assert_eq!(from_file["numerics"]["density_scaling_step_factor"], 10.0);
+}
+
 /// `hbsfrac run --scene hf` with the study flags writes every output with the keys the
 /// summary promises; a run ended by t_max is reported as such.
 #[test]

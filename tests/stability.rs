@@ -207,6 +207,74 @@ fn injection_rates_up_to_the_limit_run_stably() {
 }
 
 #[test]
+fn the_density_scaling_step_factor_multiplies_the_step_and_is_validated() {
+    // every particle's inertia is raised so that the step is the factor times the quantile's
+    let with = |f: f64| {
+        let mut p = small();
+        p.numerics.density_scaling_step_factor = f;
+        Simulation::new(p).unwrap()
+    };
+    let (a, b) = (with(1.0), with(4.0));
+    let ratio = b.world.dt / a.world.dt;
+    assert!((ratio - 4.0).abs() < 1e-9, "step ratio {ratio}");
+    let (ma, mb): (f64, f64) = (a.world.p.imass.iter().sum(), b.world.p.imass.iter().sum());
+    assert!(mb > 4.0 * ma, "inertia {mb} against {ma}");
+    for bad in [0.5, 101.0, f64::NAN, f64::INFINITY] {
+        let mut p = small();
+        p.numerics.density_scaling_step_factor = bad;
+        let e = Simulation::new(p).err().expect("refused").to_string();
+        assert!(
+            e.contains("numerics.density_scaling_step_factor") && e.contains("1e2"),
+            "{e}"
+        );
+    }
+    // it raises density scaling's step, so it is refused without density scaling
+    let mut p = small();
+    p.hf.density_scaling = false;
+    p.numerics.density_scaling_quantile = 0.5;
+    p.fluid.kf_scale = 1.0;
+    p.numerics.density_scaling_step_factor = 2.0;
+    let e = Simulation::new(p).err().expect("refused").to_string();
+    assert!(
+        e.contains("numerics.density_scaling_step_factor") && e.contains("hf.density_scaling"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_slow_injection_is_quasi_static_under_a_large_step_factor() {
+    // At the paper's slow rate into a tight sediment the hole pressurises over tens of
+    // milliseconds, thousands of times the grains' response time, so ten times the step (a
+    // hundred times the inertia) leaves the pressure history where it was once the first
+    // milliseconds are past: the heavier hole wall lags the pressure by a few hundred
+    // microseconds, 14 % of the pressure at 2 ms on this sample
+    // (docs/accuracy.md measures the breakdown pressures). Kf is scaled as in `balanced`.
+    let history = |f: f64| {
+        let mut p = small();
+        p.hf.injection_rate = 5e-7;
+        p.fluid.k0 = 1e-18;
+        p.numerics.density_scaling_step_factor = f;
+        let mut sim = Simulation::new(p).unwrap();
+        let start = sim.world.steps;
+        let mut out = Vec::new();
+        for t in [5e-3, 1e-2, 2e-2] {
+            sim.advance_until(u64::MAX, t).unwrap();
+            out.push((hole_pressure(&sim), sim.world.steps - start));
+        }
+        out
+    };
+    let (a, b) = (history(1.0), history(10.0));
+    for (k, (&(pa, na), &(pb, nb))) in a.iter().zip(&b).enumerate() {
+        assert!(pa > 5e4, "the hole pressurises: {pa} Pa");
+        let rel = (pb - pa).abs() / pa;
+        // the lag's share falls as the pressure builds: 2.3, 0.7 and 0.1 % measured
+        let tol = [0.03, 0.015, 0.005][k];
+        assert!(rel < tol, "{pb} against {pa} Pa ({rel:e})");
+        assert!(nb * 9 < na, "{nb} against {na} cycles");
+    }
+}
+
+#[test]
 fn the_density_scaling_quantile_sets_the_step_and_is_validated() {
     // the step is dt_safety times the chosen quantile of the sediment grains' own critical
     // steps: a higher quantile gives a longer step (more inertia added), which still runs

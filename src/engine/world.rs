@@ -305,6 +305,10 @@ pub struct World {
     /// breakdown cannot lengthen the step and add inertia to every grain).
     #[serde(default)]
     pub ds_step_cap: Option<f64>,
+    /// Under density scaling: the step as a multiple of the quantile's (1 by default; the
+    /// `hf` scene's `numerics.density_scaling_step_factor`; samples stored before it have 1).
+    #[serde(default = "one")]
+    pub ds_step_factor: f64,
     /// Verlet skin (m).
     pub skin: f64,
     /// Servo gain and the largest wall displacement per step as a fraction of the skin.
@@ -510,6 +514,10 @@ struct PairOut {
     mom_j: f64,
 }
 
+fn one() -> f64 {
+    1.0
+}
+
 fn default_laws() -> Laws {
     Laws::new(&crate::params::Material::default())
 }
@@ -529,6 +537,7 @@ impl World {
             density_scaling: false,
             ds_quantile: 0.5,
             ds_step_cap: None,
+            ds_step_factor: 1.0,
             skin,
             servo_alpha: 0.5,
             wall_step_fraction: 0.01,
@@ -729,9 +738,9 @@ impl World {
 
     /// dt = safety * min_i min(sqrt(m_i/k_i), sqrt(I_i/k_rot_i)). Under density scaling the
     /// inertial masses of the particles whose own critical step is below the `ds_quantile`
-    /// quantile of the sediment grains' critical steps (default their median; at most
-    /// `ds_step_cap`) are raised to it first. Returns that critical step under density
-    /// scaling.
+    /// quantile of the sediment grains' critical steps (default their median), times
+    /// `ds_step_factor` and at most `ds_step_cap`, are raised to it first. Returns that
+    /// critical step under density scaling.
     pub fn update_time_step(&mut self) -> Option<f64> {
         if let Some(dt) = self.fixed_dt {
             self.p.imass.clone_from(&self.p.mass);
@@ -775,7 +784,7 @@ impl World {
                 0.0
             } else {
                 *own.select_nth_unstable_by(at, f64::total_cmp).1
-            };
+            } * self.ds_step_factor;
             if let Some(cap) = self.ds_step_cap {
                 tau = tau.min(cap);
             }

@@ -528,6 +528,7 @@ impl Instance {
             | Var::PorePressure
             | Var::DtSafety
             | Var::KfScale
+            | Var::DensityScalingStepFactor
             | Var::AeWindow
             | Var::BreakdownDrop
             | Var::HoleCrackDistance
@@ -973,6 +974,7 @@ fn apply(p: &mut Params, v: Var, x: f64) {
                 p.fluid.kf_scale = x
             }
         }
+        Var::DensityScalingStepFactor => p.numerics.density_scaling_step_factor = x,
         Var::AeWindow => p.hf.ae_window = x,
         Var::BreakdownDrop => p.hf.breakdown_drop = x,
         Var::HoleCrackDistance => p.hf.hole_crack_distance = x,
@@ -1070,6 +1072,21 @@ mod tests {
         let msgs = log.lock().unwrap().join("\n");
         assert!(msgs.contains("breakdown_hold"), "{msgs}");
         assert_eq!(i.params().hf.breakdown_hold, 2e-3);
+    }
+
+    /// The step factor of density scaling is an FMU parameter that reaches the scene's
+    /// parameters; below 1 it is refused with a message naming it.
+    #[test]
+    fn the_step_factor_reaches_the_scene_and_is_validated() {
+        let log: std::sync::Arc<std::sync::Mutex<Vec<String>>> = Default::default();
+        let mut i = logged(&log);
+        let vr = VARS[var(Var::DensityScalingStepFactor)].vr;
+        assert_eq!(i.set("set", Kind::Real, &[vr], &[10.0]), Status::Ok);
+        assert_eq!(i.params().numerics.density_scaling_step_factor, 10.0);
+        assert_eq!(i.set("set", Kind::Real, &[vr], &[0.5]), Status::Error);
+        let msgs = log.lock().unwrap().join("\n");
+        assert!(msgs.contains("density_scaling_step_factor"), "{msgs}");
+        assert_eq!(i.params().numerics.density_scaling_step_factor, 10.0);
     }
 
     /// An instance whose log messages go into `log`.

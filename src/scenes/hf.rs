@@ -267,6 +267,7 @@ impl Hf {
         // the quantile is this scene's knob, measured here (docs/accuracy.md); preparation
         // and the dry scenes keep the median
         w.ds_quantile = params.numerics.density_scaling_quantile;
+        w.ds_step_factor = params.numerics.density_scaling_step_factor;
         w.set_density_scaling(cfg.density_scaling);
         // Injection starts from rest. The consolidation stops once the wall stresses and the
         // unbalanced-force ratio meet their tolerances, while the grains still follow the
