@@ -41,6 +41,8 @@ export -f one
 printf '%s\n' $jobs | xargs -P 2 -I{} bash -c 'one "$@"' _ {} "$runs"
 python3 - "$runs" "$out" <<'EOF'
 import json, sys, statistics as st, pathlib
+sys.path.insert(0, "bench")
+from curves import curve, at, rel_l2
 runs, out = pathlib.Path(sys.argv[1]), sys.argv[2]
 rows = {}
 for d in sorted(runs.glob("s*_*")):
@@ -58,26 +60,6 @@ for d in sorted(runs.glob("s*_*")):
         "steps": s["steps"],
         "wall_time_s": s["wall_time_s"],
     }
-def curve(d):
-    import csv
-    t, p = [], []
-    with open(d / "timeseries.csv") as f:
-        for r in csv.DictReader(f):
-            t.append(float(r["time_s"]))
-            p.append(float(r["injection_pressure_pa"]))
-    return t, p
-def at(c, x):
-    import bisect
-    t, p = c
-    i = bisect.bisect_left(t, x)
-    if i <= 0:
-        return p[0]
-    if i >= len(t):
-        return p[-1]
-    w = (x - t[i - 1]) / (t[i] - t[i - 1])
-    return p[i - 1] + w * (p[i] - p[i - 1])
-def rel_l2(a, b):
-    return (sum((x - y) ** 2 for x, y in zip(a, b)) / sum(y * y for y in b)) ** 0.5
 def run_l2(seed):
     # one seed's balanced curve against its true-Kf curve, on 200 points up to the true-Kf
     # run's breakdown time

@@ -46,7 +46,9 @@ one() {
 export -f one
 printf '%s\n' $jobs | xargs -P 2 -I{} bash -c 'one "$@"' _ {} "$runs"
 python3 - "$runs" "$out" <<'EOF'
-import json, sys, statistics as st, pathlib, csv, bisect, functools
+import json, sys, statistics as st, pathlib
+sys.path.insert(0, "bench")
+from curves import curve, at, rel_l2
 runs, out = pathlib.Path(sys.argv[1]), sys.argv[2]
 rows = {}
 for d in sorted(runs.iterdir()):
@@ -75,25 +77,6 @@ for d in sorted(runs.iterdir()):
         "steps": s["steps"],
         "wall_time_s": s["wall_time_s"],
     }
-@functools.lru_cache(maxsize=None)
-def curve(d):
-    t, p = [], []
-    with open(d / "timeseries.csv") as f:
-        for r in csv.DictReader(f):
-            t.append(float(r["time_s"]))
-            p.append(float(r["injection_pressure_pa"]))
-    return t, p
-def at(c, x):
-    t, p = c
-    i = bisect.bisect_left(t, x)
-    if i <= 0:
-        return p[0]
-    if i >= len(t):
-        return p[-1]
-    w = (x - t[i - 1]) / (t[i] - t[i - 1])
-    return p[i - 1] + w * (p[i] - p[i - 1])
-def rel_l2(a, b):
-    return (sum((x - y) ** 2 for x, y in zip(a, b)) / sum(y * y for y in b)) ** 0.5
 def name(case, seed, f):
     return runs / {"p10": f"p10_s{seed}_f{f}", "4mm": f"s{seed}_f{f}", "4mm_true_kf": f"t{seed}_f{f}"}[case]
 def ensemble_curve_error(case, f, seeds):
