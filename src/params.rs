@@ -279,7 +279,7 @@ pub struct Numerics {
     /// grows by the same factor: a knob for slow, quasi-static injections (the paper's rate),
     /// where the pressure rises over a tenth of a second and the grains' inertia plays no
     /// part until breakdown (its error is measured in docs/accuracy.md). Refused above 1
-    /// without density scaling.
+    /// without density scaling and in the other scenes.
     pub density_scaling_step_factor: f64,
     /// Verlet skin of the neighbour list, as a fraction of the smallest radius.
     pub skin_fraction: f64,
@@ -991,6 +991,13 @@ impl Params {
                      fluid (set numerics.density_scaling_quantile=0.5, or use --preset accurate)",
                     f.kf_scale
                 ),
+            ));
+        }
+        if self.scene != SceneKind::Hf && self.numerics.density_scaling_step_factor != 1.0 {
+            return Err(Error::param(
+                "numerics.density_scaling_step_factor",
+                self.numerics.density_scaling_step_factor,
+                "applies to the hf scene's injection only: must be 1 in the other scenes",
             ));
         }
         if self.scene == SceneKind::Hf

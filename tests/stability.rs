@@ -239,6 +239,15 @@ fn the_density_scaling_step_factor_multiplies_the_step_and_is_validated() {
         e.contains("numerics.density_scaling_step_factor") && e.contains("hf.density_scaling"),
         "{e}"
     );
+    // and the dry scenes, which it does not act on, refuse it rather than ignore it
+    let mut p = Params::default();
+    p.scene = SceneKind::Brazilian;
+    p.numerics.density_scaling_step_factor = 2.0;
+    let e = Simulation::new(p).err().expect("refused").to_string();
+    assert!(
+        e.contains("numerics.density_scaling_step_factor") && e.contains("hf scene"),
+        "{e}"
+    );
 }
 
 #[test]
