@@ -2,9 +2,9 @@
 """Per-point tables and the fits of docs/studies.md from the study.csv files of
 `hbsfrac study` (pure Python, no packages).
 
-    python3 scripts/study_tables.py DIR_SATURATION DIR_STRESS DIR_RATE
+    python3 scripts/study_tables.py DIR_SATURATION DIR_STRESS [DIR_RATE]
 
-Each DIR holds a study.csv. Prints markdown: one table per study (the mean and sample standard
+Each DIR holds a study.csv (the rate study may be left out). Prints markdown: one table per study (the mean and sample standard
 deviation over the seeds of each point, over the runs that broke down for Pb), the fit
 Pb = a*exp(b*Sh) over the saturation study's runs, and the Kirsch-form least-squares fit
 Pb = A*sigma_t + B*sigma_1 + C*sigma_2 over the runs of all the studies that broke down,
@@ -143,7 +143,7 @@ def main(dirs):
         res = [y - sum(ci * xi for ci, xi in zip(c, x)) for x, y in zip(X, Y)]
         rms = math.sqrt(sum(e * e for e in res) / len(res))
         out.append(
-            f"Kirsch-form fit over the {len(allb)} runs of the three studies that broke down: "
+            f"Kirsch-form fit over the {len(allb)} runs of the {len(dirs)} studies that broke down: "
             f"Pb = {c[0]:.2f}*sigma_t {c[1]:+.2f}*sigma_1 {c[2]:+.2f}*sigma_2 "
             f"(rms residual {rms / 1e6:.2f} MPa); the classical form is 1, -1, +3."
         )
@@ -151,6 +151,6 @@ def main(dirs):
 
 
 if __name__ == "__main__":
-    if len(sys.argv) != 4:
+    if len(sys.argv) not in (3, 4):
         sys.exit(__doc__)
     main(sys.argv[1:])
