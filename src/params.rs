@@ -993,22 +993,19 @@ impl Params {
                 ),
             ));
         }
-        if self.scene != SceneKind::Hf && self.numerics.density_scaling_step_factor != 1.0 {
-            return Err(Error::param(
-                "numerics.density_scaling_step_factor",
-                self.numerics.density_scaling_step_factor,
-                "applies to the hf scene's injection only: must be 1 in the other scenes",
-            ));
-        }
-        if self.scene == SceneKind::Hf
-            && !self.hf.density_scaling
-            && self.numerics.density_scaling_step_factor != 1.0
-        {
-            return Err(Error::param(
-                "numerics.density_scaling_step_factor",
-                self.numerics.density_scaling_step_factor,
+        // the step factor raises the hf injection's density-scaled step, and nothing else
+        let factor = self.numerics.density_scaling_step_factor;
+        if factor != 1.0 && (self.scene != SceneKind::Hf || !self.hf.density_scaling) {
+            let why = if self.scene != SceneKind::Hf {
+                "applies to the hf scene's injection only: must be 1 in the other scenes"
+            } else {
                 "must be 1 without density scaling (hf.density_scaling = false): the factor \
-                 raises density scaling's step",
+                 raises density scaling's step"
+            };
+            return Err(Error::param(
+                "numerics.density_scaling_step_factor",
+                factor,
+                why,
             ));
         }
         c.range("p0", f.p0, -1e8, 1e8, false)?;

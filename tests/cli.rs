@@ -7,6 +7,13 @@ fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_hbsfrac"))
 }
 
+/// The resolved parameters `hbsfrac ARGS` prints (ARGS ending in `--print-params`).
+fn printed_params(args: &[&str]) -> serde_json::Value {
+    let o = bin().args(args).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("hbsfrac-cli-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
@@ -154,19 +161,14 @@ fn bad_input_is_refused_with_field_and_range() {
 
 #[test]
 fn print_params_shows_the_resolved_set() {
-    let o = bin()
-        .args([
-            "run",
-            "--sh",
-            "0.35",
-            "--set",
-            "sample.install_stress=2e5",
-            "--print-params",
-        ])
-        .output()
-        .unwrap();
-    assert!(o.status.success());
-    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let v = printed_params(&[
+        "run",
+        "--sh",
+        "0.35",
+        "--set",
+        "sample.install_stress=2e5",
+        "--print-params",
+    ]);
     assert_eq!(v["sample"]["hydrate_saturation"], 0.35);
     assert_eq!(v["sample"]["install_stress"], 2e5);
     assert_eq!(v["material"]["flat_joint"]["tensile_strength"], 1.5e6);
@@ -181,12 +183,7 @@ fn the_brazilian_strength_set_loads() {
         env!("CARGO_MANIFEST_DIR"),
         "/examples/strengths_brazilian.toml"
     );
-    let o = bin()
-        .args(["run", "--params", file, "--print-params"])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let v = printed_params(&["run", "--params", file, "--print-params"]);
     let (fj, pb) = (
         &v["material"]["flat_joint"],
         &v["material"]["parallel_bond"],
@@ -206,13 +203,8 @@ fn the_brazilian_strength_set_loads() {
 #[test]
 fn the_paper_tight_configuration_is_the_documented_flags() {
     let file = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/paper_tight.toml");
-    let params = |args: &[&str]| -> serde_json::Value {
-        let o = bin().args(args).output().unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        serde_json::from_slice(&o.stdout).unwrap()
-    };
-    let from_file = params(&["run", "--params", file, "--print-params"]);
-    let from_flags = params(&[
+    let from_file = printed_params(&["run", "--params", file, "--print-params"]);
+    let from_flags = printed_params(&[
         "run",
         "--set",
         "fluid.k0=1e-18",
@@ -243,15 +235,10 @@ fn the_paper_tight_configuration_is_the_documented_flags() {
 #[test]
 fn the_paper_step10_configuration_is_paper_tight_with_the_step_factor() {
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/");
-    let params = |args: &[&str]| -> serde_json::Value {
-        let o = bin().args(args).output().unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        serde_json::from_slice(&o.stdout).unwrap()
-    };
     let fast = format!("{dir}paper_tight_step10.toml");
     let tight = format!("{dir}paper_tight.toml");
-    let from_file = params(&["run", "--params", &fast, "--print-params"]);
-    let from_flags = params(&[
+    let from_file = printed_params(&["run", "--params", &fast, "--print-params"]);
+    let from_flags = printed_params(&[
         "run",
         "--params",
         &tight,

@@ -21,6 +21,11 @@ fn small() -> Params {
     p
 }
 
+/// The message of a refused parameter set (the test fails if it is accepted).
+fn refusal(p: Params) -> String {
+    Simulation::new(p).err().expect("refused").to_string()
+}
+
 fn hole_pressure(sim: &Simulation) -> f64 {
     match &sim.scene {
         SceneState::Hf(h) => h.fluid.hole_pressure(),
@@ -32,7 +37,7 @@ fn hole_pressure(sim: &Simulation) -> f64 {
 fn a_time_step_above_the_stability_limit_is_refused() {
     let mut p = small();
     p.numerics.dt_safety = 1.05;
-    let e = Simulation::new(p).err().expect("refused").to_string();
+    let e = refusal(p);
     assert!(e.contains("dt_safety") && e.contains('1'), "{e}");
 }
 
@@ -101,7 +106,7 @@ fn a_broken_fluid_balance_is_reported_as_unstable() {
 fn a_hydrate_saturation_above_the_packing_limit_is_refused() {
     let mut p = small();
     p.sample.hydrate_saturation = SH_MAX + 0.05;
-    let e = Simulation::new(p).err().expect("refused").to_string();
+    let e = refusal(p);
     assert!(
         e.contains("hydrate_saturation") && e.contains("7.5e-1"),
         "{e}"
@@ -123,7 +128,7 @@ fn stresses_beyond_the_validity_limit_are_refused() {
     let mut p = small();
     p.hf.sigma_x = 1e7;
     p.hf.sigma_y = 1e7;
-    let e = Simulation::new(p).err().expect("refused").to_string();
+    let e = refusal(p);
     assert!(
         e.contains("hf.sigma_x") && e.contains("overlap") && e.contains("25 %"),
         "{e}"
@@ -162,7 +167,7 @@ fn a_fluid_solve_interval_is_capped_by_the_fluid_stiffness_and_keeps_the_balance
     assert!((pb10 / pb1 - 1.0).abs() < 0.02, "Pb {pb10} against {pb1}");
     let mut p = small();
     p.fluid.solve_interval = 101;
-    let e = Simulation::new(p).err().expect("refused").to_string();
+    let e = refusal(p);
     assert!(e.contains("solve_interval"), "{e}");
 }
 
@@ -222,7 +227,7 @@ fn the_density_scaling_step_factor_multiplies_the_step_and_is_validated() {
     for bad in [0.5, 101.0, f64::NAN, f64::INFINITY] {
         let mut p = small();
         p.numerics.density_scaling_step_factor = bad;
-        let e = Simulation::new(p).err().expect("refused").to_string();
+        let e = refusal(p);
         assert!(
             e.contains("numerics.density_scaling_step_factor") && e.contains("1e2"),
             "{e}"
@@ -234,7 +239,7 @@ fn the_density_scaling_step_factor_multiplies_the_step_and_is_validated() {
     p.numerics.density_scaling_quantile = 0.5;
     p.fluid.kf_scale = 1.0;
     p.numerics.density_scaling_step_factor = 2.0;
-    let e = Simulation::new(p).err().expect("refused").to_string();
+    let e = refusal(p);
     assert!(
         e.contains("numerics.density_scaling_step_factor") && e.contains("hf.density_scaling"),
         "{e}"
@@ -243,7 +248,7 @@ fn the_density_scaling_step_factor_multiplies_the_step_and_is_validated() {
     let mut p = Params::default();
     p.scene = SceneKind::Brazilian;
     p.numerics.density_scaling_step_factor = 2.0;
-    let e = Simulation::new(p).err().expect("refused").to_string();
+    let e = refusal(p);
     assert!(
         e.contains("numerics.density_scaling_step_factor") && e.contains("hf scene"),
         "{e}"
@@ -304,7 +309,7 @@ fn the_density_scaling_quantile_sets_the_step_and_is_validated() {
     for bad in [0.0, 1.5, f64::NAN] {
         let mut p = small();
         p.numerics.density_scaling_quantile = bad;
-        let e = Simulation::new(p).err().expect("refused").to_string();
+        let e = refusal(p);
         assert!(e.contains("numerics.density_scaling_quantile"), "{e}");
     }
 }
