@@ -124,6 +124,10 @@ pub struct Summary {
     #[serde(flatten, skip_serializing_if = "Option::is_none")]
     pub hf: Option<HfSummary>,
     pub state_hash: String,
+    /// What the run's numbers should be read with: settings the run itself shows to be
+    /// outside their measured range (empty for most runs).
+    #[serde(default)]
+    pub warnings: Vec<String>,
     /// Wall-clock seconds by stage of the cycle (docs/performance.md), over this process's
     /// part of the run.
     #[serde(default)]
@@ -146,6 +150,9 @@ pub struct HfSummary {
     pub final_pressure_pa: f64,
     pub injection_time_s: f64,
     pub end_reason: Option<EndReason>,
+    /// Cycles of injection to the pressure maximum (to Pb's time, with breakdown).
+    #[serde(default)]
+    pub cycles_to_peak: u64,
     /// The largest distance of a microcrack from the hole centre (SPEC section 3).
     pub fracture_extent_m: f64,
     /// The same for the fracture grown from the hole only, whose extent the end rule
@@ -217,7 +224,7 @@ pub fn due(sim: &Simulation, next: &mut f64, every: f64) -> Option<f64> {
 pub const HEALTH_INTERVAL: u64 = 500;
 
 /// Format tag of serialised snapshots (bumped whenever a serialised type changes).
-pub const SNAPSHOT_FORMAT: u32 = 10;
+pub const SNAPSHOT_FORMAT: u32 = 11;
 
 /// The binary encoding of snapshots and FMU states: bincode, fixed-width little-endian
 /// integers, every f64 bit for bit (infinities and NaN included), reading at most `limit`
@@ -606,6 +613,7 @@ impl Simulation {
             peak_reached: None,
             hf: None,
             state_hash: format!("{:016x}", self.state_hash()),
+            warnings: Vec::new(),
             profile: self.world.times,
         };
         match &self.scene {
@@ -629,6 +637,7 @@ impl Simulation {
                     final_pressure_pa: f.hole_pressure(),
                     injection_time_s: h.time(&self.world),
                     end_reason: h.end_reason,
+                    cycles_to_peak: h.cycles_to_peak(),
                     fracture_extent_m: h.extent,
                     fracture_connected_extent_m: h.trace.extent,
                     cracks_apart: h.trace.counts().1 as u64,
@@ -645,6 +654,7 @@ impl Simulation {
                     domains: f.dom.len(),
                     fluid: f.stats.clone(),
                 });
+                s.warnings.extend(h.step_factor_warning(&self.world));
             }
         }
         s

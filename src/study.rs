@@ -106,6 +106,10 @@ pub struct Row {
     pub end_reason: String,
     pub steps: u64,
     pub wall_time_s: f64,
+    /// Cycles of injection to the pressure maximum.
+    pub cycles_to_peak: u64,
+    /// The run's warnings (summary.json has their text).
+    pub warnings: usize,
 }
 
 impl Row {
@@ -139,16 +143,18 @@ impl Row {
                 .unwrap_or_else(|| "running".into()),
             steps: s.steps,
             wall_time_s: s.wall_time_s,
+            cycles_to_peak: h.cycles_to_peak,
+            warnings: s.warnings.len(),
         }
     }
 
-    pub const HEADER: &'static str = "hydrate_saturation,measured_saturation,sigma_x_pa,sigma_y_pa,injection_rate_m3s,seed,breakdown,breakdown_pressure_pa,breakdown_time_s,peak_pressure_pa,cracks_total,cracks_tensile,cracks_shear,cracks_ss,cracks_sh,cracks_hh,fracture_extent_m,fracture_connected_extent_m,fracture_orientation_deg,fracture_connected_orientation_deg,end_reason,steps,wall_time_s";
+    pub const HEADER: &'static str = "hydrate_saturation,measured_saturation,sigma_x_pa,sigma_y_pa,injection_rate_m3s,seed,breakdown,breakdown_pressure_pa,breakdown_time_s,peak_pressure_pa,cracks_total,cracks_tensile,cracks_shear,cracks_ss,cracks_sh,cracks_hh,fracture_extent_m,fracture_connected_extent_m,fracture_orientation_deg,fracture_connected_orientation_deg,end_reason,steps,wall_time_s,cycles_to_peak,warnings";
 
     pub fn csv(&self) -> String {
         let o = |v: Option<f64>| v.map(|x| format!("{x:e}")).unwrap_or_default();
         let deg = |v: Option<f64>| v.map(|a| format!("{a:.2}")).unwrap_or_default();
         format!(
-            "{},{},{:e},{:e},{:e},{},{},{},{},{:e},{},{},{},{},{},{},{:e},{:e},{},{},{},{},{:.3}",
+            "{},{},{:e},{:e},{:e},{},{},{},{},{:e},{},{},{},{},{},{},{:e},{:e},{},{},{},{},{:.3},{},{}",
             self.hydrate_saturation,
             self.measured_saturation,
             self.sigma_x_pa,
@@ -171,7 +177,9 @@ impl Row {
             deg(self.fracture_connected_orientation_deg),
             self.end_reason,
             self.steps,
-            self.wall_time_s
+            self.wall_time_s,
+            self.cycles_to_peak,
+            self.warnings
         )
     }
 }

@@ -317,6 +317,38 @@ fn hf_run_writes_its_outputs() {
     }
 }
 
+/// A run whose breakdown came too few cycles into the injection for its step factor ends
+/// normally, with the warning on stderr and in summary.json.
+#[test]
+fn a_step_factor_too_long_for_the_injection_is_warned_of() {
+    let out = tmp("hf_step_warning");
+    let o = bin()
+        .args(["run", "--scene", "hf", "--sh", "0", "--rate", "1e-4"])
+        .args([
+            "--width",
+            "4e-3",
+            "--height",
+            "4e-3",
+            "--set",
+            "fluid.k0=1e-15",
+        ])
+        .args(["--set", "numerics.density_scaling_step_factor=10"])
+        .args(["--threads", "1", "--quiet", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    let a = summary(&out);
+    assert_eq!(a["breakdown"], true);
+    let n = a["cycles_to_peak"].as_u64().unwrap();
+    let w = a["warnings"].as_array().unwrap();
+    assert_eq!(w.len(), 1, "{w:?}");
+    let text = w[0].as_str().unwrap();
+    assert!(text.contains(&format!(" {n} cycles")), "{text}");
+    assert!(err.contains(&format!("warning: {text}")), "stderr: {err}");
+}
+
 /// `hbsfrac study rate` runs its three runs and writes study.csv with the promised columns,
 /// one row per run.
 #[test]

@@ -56,6 +56,16 @@ fn small_sample_breaks_down_and_fractures_along_the_largest_stress() {
         assert!(pb.is_finite() && pb > 0.0);
         assert!(s.cracks.total > 0);
         assert!(h.end_reason.is_some() && s.finished);
+        // the cycles to the peak, at the run's step, make up the peak's time; at the step
+        // factor 1 there is nothing to warn of
+        let tb = h.breakdown_time_s.unwrap();
+        let t = h.cycles_to_peak as f64 * s.dt_s;
+        assert!(
+            (t - tb).abs() < 0.01 * tb,
+            "{} cycles, {tb:e} s",
+            h.cycles_to_peak
+        );
+        assert!(s.warnings.is_empty(), "{:?}", s.warnings);
         assert!(
             h.fluid_balance_error < 1e-9,
             "fluid balance {:e}",

@@ -6,6 +6,7 @@
 #![allow(clippy::field_reassign_with_default)]
 
 use hbsfrac::params::{Params, SceneKind, SH_MAX};
+use hbsfrac::scenes::hf::STEP_FACTOR_MIN_CYCLES;
 use hbsfrac::scenes::SceneState;
 use hbsfrac::{Error, Simulation};
 
@@ -286,6 +287,38 @@ fn a_slow_injection_is_quasi_static_under_a_large_step_factor() {
         assert!(rel < tol, "{pb} against {pa} Pa ({rel:e})");
         assert!(nb * 9 < na, "{nb} against {na} cycles");
     }
+}
+
+#[test]
+fn a_breakdown_too_few_cycles_into_the_injection_warns_of_the_step_factor() {
+    // the fast test injection breaks down within about a thousand cycles at the factor 1,
+    // so at 10 far fewer than the cycles the longer step needs (docs/accuracy.md)
+    let mut p = small();
+    p.numerics.density_scaling_step_factor = 10.0;
+    let mut sim = Simulation::new(p).unwrap();
+    let s = sim.run(|_| {}).unwrap();
+    let h = s.hf.as_ref().unwrap();
+    assert!(h.breakdown, "no breakdown");
+    let n = h.cycles_to_peak;
+    assert!(
+        n > 0 && n < STEP_FACTOR_MIN_CYCLES && n <= s.steps,
+        "{n} cycles"
+    );
+    // the cycles to the peak, at the run's step, make up the peak's time
+    let t = n as f64 * s.dt_s;
+    let tb = h.breakdown_time_s.unwrap();
+    assert!(
+        (t - tb).abs() < 0.01 * tb,
+        "{n} cycles of {:e} s against {tb:e} s",
+        s.dt_s
+    );
+    assert_eq!(s.warnings.len(), 1, "{:?}", s.warnings);
+    let w = &s.warnings[0];
+    assert!(
+        w.contains("numerics.density_scaling_step_factor = 10")
+            && w.contains(&format!(" {n} cycles")),
+        "{w}"
+    );
 }
 
 #[test]

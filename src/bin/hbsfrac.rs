@@ -636,9 +636,10 @@ fn print_table(s: &Summary) {
         );
         match (h.breakdown_pressure_pa, h.breakdown_time_s) {
             (Some(pb), Some(tb)) => println!(
-                "breakdown             yes: Pb {:.4} MPa at t = {:.4e} s",
+                "breakdown             yes: Pb {:.4} MPa at t = {:.4e} s ({} cycles)",
                 pb / 1e6,
-                tb
+                tb,
+                h.cycles_to_peak
             ),
             _ => println!(
                 "breakdown             no (peak injection pressure {:.4} MPa)",
@@ -794,6 +795,9 @@ fn finish(out: &std::path::Path, sim: &Simulation, s: &Summary, quiet: bool) -> 
             "summary.json, cracks.csv, curve.csv"
         };
         println!("wrote {}/{files}", a_out.display());
+    }
+    for w in &s.warnings {
+        eprintln!("warning: {w}");
     }
     Ok(())
 }
@@ -1088,7 +1092,10 @@ fn cmd_study(a: StudyArgs) -> Result<(), Error> {
                     .unwrap_or("-".into()),
                 s.cracks.total,
                 s.wall_time_s
-            )
+            );
+            for w in &s.warnings {
+                eprintln!("{name}: warning: {w}");
+            }
         },
     );
     let mut rows = Vec::new();

@@ -169,10 +169,14 @@ impl Instance {
             .is_some_and(|k| self.categories[k])
     }
 
-    /// Errors and discards are always logged; the other categories when logging is on and
-    /// the category is enabled.
+    /// Warnings, errors and discards are always logged (FMI 2.0, 2.1.5: a call that returns
+    /// fmi2Warning or worse has called the logger); the other categories when logging is on
+    /// and the category is enabled.
     pub fn log(&self, status: Status, category: &str, msg: &str) {
-        let always = matches!(status, Status::Error | Status::Discard | Status::Fatal);
+        let always = matches!(
+            status,
+            Status::Warning | Status::Error | Status::Discard | Status::Fatal
+        );
         if always || (self.logging_on && self.enabled(category)) {
             (self.log)(status, category, msg);
         }
@@ -665,7 +669,14 @@ impl Instance {
                 slope: [dsx, dsy],
             });
         }
+        let broken_before = matches!(&sim.scene, SceneState::Hf(hf) if hf.breakdown);
         let result = sim.advance_until(u64::MAX, target);
+        // a breakdown too few cycles into the injection for the step factor: said once, by
+        // the step in which the flag turned
+        let step_warning = match &sim.scene {
+            SceneState::Hf(hf) if !broken_before => hf.step_factor_warning(&sim.world),
+            _ => None,
+        };
         let reached = match &sim.scene {
             SceneState::Hf(hf) => hf.time(&sim.world),
             _ => target,
@@ -677,6 +688,9 @@ impl Instance {
             Err(e) => self.discard(F, tc, &format!("the simulation failed: {e}")),
             Ok(_) if !finite => self.discard(F, tc, "the injection pressure is not finite"),
             Ok(done) => {
+                if let Some(w) = &step_warning {
+                    self.log(Status::Warning, "logStatusWarning", &format!("{F}: {w}"));
+                }
                 let dt = self.sim.as_ref().map_or(0.0, |s| s.world.dt);
                 if done {
                     self.core.terminated = true;
@@ -702,7 +716,11 @@ impl Instance {
                 }
                 self.core.time = tc + h;
                 self.core.last_successful = tc + h;
-                Status::Ok
+                if step_warning.is_some() {
+                    Status::Warning
+                } else {
+                    Status::Ok
+                }
             }
         }
     }
@@ -1089,6 +1107,32 @@ mod tests {
         assert_eq!(i.params().numerics.density_scaling_step_factor, 10.0);
     }
 
+    /// A breakdown too few cycles into the injection for the step factor (here 10, on a fast
+    /// injection) gives fmi2Warning with a logged message from the step in which the flag
+    /// turned, and from that step only.
+    #[test]
+    fn a_breakdown_too_early_for_the_step_factor_is_a_warning() {
+        let log = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+        let mut i = small_with(log.clone(), &[(Var::DensityScalingStepFactor, 10.0)]);
+        let h = 1e-4;
+        let mut statuses = Vec::new();
+        let mut t = 0.0;
+        while statuses.len() < 100 && i.output(Var::Breakdown) == 0.0 {
+            statuses.push(i.do_step(t, h));
+            t += h;
+        }
+        assert_eq!(i.output(Var::Breakdown), 1.0, "no breakdown by t = {t}");
+        let (last, before) = statuses.split_last().unwrap();
+        assert_eq!(*last, Status::Warning);
+        assert!(before.iter().all(|&s| s == Status::Ok), "{statuses:?}");
+        let msgs = log.lock().unwrap().join("\n");
+        assert!(
+            msgs.contains("density_scaling_step_factor = 10") && msgs.contains("fmi2DoStep"),
+            "{msgs}"
+        );
+        assert_eq!(i.do_step(t, h), Status::Ok, "warned once only");
+    }
+
     /// An instance whose log messages go into `log`.
     fn logged(log: &std::sync::Arc<std::sync::Mutex<Vec<String>>>) -> Instance {
         let l = log.clone();
@@ -1101,6 +1145,14 @@ mod tests {
     }
 
     fn small(log: std::sync::Arc<std::sync::Mutex<Vec<String>>>) -> Instance {
+        small_with(log, &[])
+    }
+
+    /// [`small`] with more parameters set before initialisation.
+    fn small_with(
+        log: std::sync::Arc<std::sync::Mutex<Vec<String>>>,
+        extra: &[(Var, f64)],
+    ) -> Instance {
         let mut i = logged(&log);
         let set = |i: &mut Instance, v: Var, x: f64| {
             let info = &VARS[var(v)];
@@ -1118,6 +1170,9 @@ mod tests {
         set(&mut i, Var::HydrateSaturation, 0.0);
         set(&mut i, Var::Threads, 1.0);
         set(&mut i, Var::InjectionRate, 1e-4);
+        for &(v, x) in extra {
+            set(&mut i, v, x);
+        }
         assert_eq!(i.enter_initialization_mode(), Status::Ok);
         assert_eq!(i.exit_initialization_mode(), Status::Ok);
         i

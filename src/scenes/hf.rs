@@ -11,6 +11,11 @@ use crate::monitor::{CrackCounts, CrackMonitor, CrackRecord};
 use crate::params::{HfParams, Params};
 use serde::{Deserialize, Serialize};
 
+/// With a step factor of density scaling above 1, a breakdown fewer cycles than this into the
+/// injection draws a warning (docs/accuracy.md, "A longer step for the paper's slow regime":
+/// single runs moved by up to 0.6 % at about 7,000 cycles to breakdown, by up to 7 % at 400).
+pub const STEP_FACTOR_MIN_CYCLES: u64 = 10_000;
+
 /// One row of timeseries.csv.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct HfPoint {
@@ -221,6 +226,9 @@ pub struct Hf {
     pub t0: f64,
     pub peak_pressure: f64,
     pub peak_time: f64,
+    /// The world's cycle count at the start of injection and at the pressure maximum.
+    pub steps0: u64,
+    pub peak_steps: u64,
     pub breakdown: bool,
     pub breakdown_pressure: Option<f64>,
     pub breakdown_time: Option<f64>,
@@ -308,6 +316,8 @@ impl Hf {
             t0: w.time,
             peak_pressure: f64::MIN,
             peak_time: 0.0,
+            steps0: w.steps,
+            peak_steps: w.steps,
             breakdown: false,
             breakdown_pressure: None,
             breakdown_time: None,
@@ -358,6 +368,29 @@ impl Hf {
     /// Injection time so far (s).
     pub fn time(&self, w: &World) -> f64 {
         w.time - self.t0
+    }
+
+    /// Cycles of injection to the pressure maximum (the breakdown pressure's, once the flag
+    /// has turned).
+    pub fn cycles_to_peak(&self) -> u64 {
+        self.peak_steps - self.steps0
+    }
+
+    /// The warning for a breakdown that came too few cycles into the injection for the run's
+    /// step factor of density scaling (`numerics.density_scaling_step_factor` above 1): below
+    /// [`STEP_FACTOR_MIN_CYCLES`] the longer step was measured to move the breakdown pressure.
+    pub fn step_factor_warning(&self, w: &World) -> Option<String> {
+        let f = w.ds_step_factor;
+        let n = self.cycles_to_peak();
+        (self.breakdown && f > 1.0 && n < STEP_FACTOR_MIN_CYCLES).then(|| {
+            format!(
+                "numerics.density_scaling_step_factor = {f}: the breakdown pressure came {n} \
+                 cycles into the injection, fewer than the {STEP_FACTOR_MIN_CYCLES} below which \
+                 a longer step was measured to move it (single runs by up to 0.6 % at 7000 \
+                 cycles and up to 7 % at 400; docs/accuracy.md); run it again with a smaller \
+                 factor (1 for an injection this fast)"
+            )
+        })
     }
 
     /// The end rule's part after breakdown: how much has passed since the flag and how much
@@ -483,6 +516,7 @@ impl Hf {
             if p > self.peak_pressure {
                 self.peak_pressure = p;
                 self.peak_time = t;
+                self.peak_steps = w.steps;
             }
             if !self.breakdown
                 && breakdown_turns(
