@@ -205,6 +205,22 @@ pub fn points() -> Vec<Point> {
             },
         },
         Point {
+            name: "ds_q1_kf0.1_dt0.8_tol1e-6_f3",
+            what: "balanced with the step factor 3 (a knob for slow injections; this one is fast)",
+            knobs: Knobs {
+                ds_step_factor: 3.0,
+                ..Knobs::preset(Preset::Balanced)
+            },
+        },
+        Point {
+            name: "ds_q1_kf0.1_dt0.8_tol1e-6_f10",
+            what: "balanced with the step factor 10 (a knob for slow injections; this one is fast)",
+            knobs: Knobs {
+                ds_step_factor: 10.0,
+                ..Knobs::preset(Preset::Balanced)
+            },
+        },
+        Point {
             name: "ds_q1_kf0.1_dt0.95",
             what: "density scaling to the slowest grain's step, Kf x 0.1, dt safety 0.95",
             knobs: Knobs {

@@ -17,7 +17,7 @@ import pytest
 from fmpy.validation import validate_fmu
 
 from conftest import SMALL, SMALL_CLI, run_cli
-from fmu_helpers import DISCARD, ERROR, OK, Driver, status_of
+from fmu_helpers import DISCARD, ERROR, OK, WARNING, Driver, status_of
 
 OUT = ["injection_pressure", "breakdown", "breakdown_pressure", "crack_count",
        "tensile_cracks", "shear_cracks", "injected_volume", "wall_stress_x", "wall_stress_y",
@@ -260,6 +260,29 @@ def test_the_end_rule_terminates_and_a_further_step_is_an_error(md, unzipped):
     assert abs(d.fmu.getRealStatus(fmi2LastSuccessfulTime) - 3e-4) < 1e-6
     assert status_of(lambda: d.fmu.doStep(currentCommunicationPoint=4e-4, communicationStepSize=1e-4)) == ERROR
     d.close()
+
+
+def test_a_step_factor_too_long_for_the_injection_warns_and_the_run_goes_on(fmu_path):
+    # the fast test injection breaks down a few tens of cycles in at the step factor 10:
+    # the step in which the flag turns returns fmi2Warning with a message (logged whatever
+    # the debug logging), and fmpy carries on to the stop time
+    msgs = []
+
+    def logger(env, name, status, category, message):
+        msgs.append((status, category.decode(), message.decode()))
+
+    inputs = np.array([(0.0, 1e-4), (2e-3, 1e-4)],
+                      dtype=[("time", float), ("injection_rate", float)])
+    r = fmpy.simulate_fmu(
+        fmu_path, stop_time=2e-3, output_interval=1e-4,
+        start_values=dict(SMALL, density_scaling_step_factor=10.0), input=inputs,
+        output=["breakdown", "crack_count"], logger=logger,
+    )
+    assert r["breakdown"][-1] and r["crack_count"][-1] > 0
+    assert abs(r["time"][-1] - 2e-3) < 1e-9
+    warned = [m for st, c, m in msgs
+              if st == WARNING and c == "logStatusWarning" and "density_scaling_step_factor = 10" in m]
+    assert len(warned) == 1, msgs
 
 
 def test_bad_input_is_refused_with_a_message_and_nothing_changes(md, unzipped):
