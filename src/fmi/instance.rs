@@ -169,7 +169,7 @@ impl Instance {
             .is_some_and(|k| self.categories[k])
     }
 
-    /// Warnings, errors and discards are always logged (FMI 2.0, 2.1.5: a call that returns
+    /// Warnings, errors and discards are always logged (FMI 2.0.2, 2.1.3: a call that returns
     /// fmi2Warning or worse has called the logger); the other categories when logging is on
     /// and the category is enabled.
     pub fn log(&self, status: Status, category: &str, msg: &str) {
