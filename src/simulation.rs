@@ -588,6 +588,23 @@ impl Simulation {
         self.threads
     }
 
+    /// hf: cycles of injection to the pressure maximum (0 in the other scenes).
+    pub fn cycles_to_peak(&self) -> u64 {
+        match &self.scene {
+            SceneState::Hf(h) => h.peak_steps - self.steps_at_start,
+            _ => 0,
+        }
+    }
+
+    /// hf: the warning for a breakdown too few cycles into the injection for the step factor
+    /// of density scaling ([`Hf::step_factor_warning`]).
+    pub fn step_factor_warning(&self) -> Option<String> {
+        match &self.scene {
+            SceneState::Hf(h) => h.step_factor_warning(&self.world, self.cycles_to_peak()),
+            _ => None,
+        }
+    }
+
     pub fn summary(&self) -> Summary {
         let mut s = Summary {
             scene: self.params.scene.name().to_string(),
@@ -637,7 +654,7 @@ impl Simulation {
                     final_pressure_pa: f.hole_pressure(),
                     injection_time_s: h.time(&self.world),
                     end_reason: h.end_reason,
-                    cycles_to_peak: h.cycles_to_peak(),
+                    cycles_to_peak: self.cycles_to_peak(),
                     fracture_extent_m: h.extent,
                     fracture_connected_extent_m: h.trace.extent,
                     cracks_apart: h.trace.counts().1 as u64,
@@ -654,7 +671,7 @@ impl Simulation {
                     domains: f.dom.len(),
                     fluid: f.stats.clone(),
                 });
-                s.warnings.extend(h.step_factor_warning(&self.world));
+                s.warnings.extend(self.step_factor_warning());
             }
         }
         s

@@ -673,9 +673,10 @@ impl Instance {
         let result = sim.advance_until(u64::MAX, target);
         // a breakdown too few cycles into the injection for the step factor: said once, by
         // the step in which the flag turned
-        let step_warning = match &sim.scene {
-            SceneState::Hf(hf) if !broken_before => hf.step_factor_warning(&sim.world),
-            _ => None,
+        let step_warning = if broken_before {
+            None
+        } else {
+            sim.step_factor_warning()
         };
         let reached = match &sim.scene {
             SceneState::Hf(hf) => hf.time(&sim.world),

@@ -226,8 +226,8 @@ pub struct Hf {
     pub t0: f64,
     pub peak_pressure: f64,
     pub peak_time: f64,
-    /// The world's cycle count at the start of injection and at the pressure maximum.
-    pub steps0: u64,
+    /// The world's cycle count at the pressure maximum (the simulation's `steps_at_start`
+    /// is the count at the start of injection).
     pub peak_steps: u64,
     pub breakdown: bool,
     pub breakdown_pressure: Option<f64>,
@@ -316,7 +316,6 @@ impl Hf {
             t0: w.time,
             peak_pressure: f64::MIN,
             peak_time: 0.0,
-            steps0: w.steps,
             peak_steps: w.steps,
             breakdown: false,
             breakdown_pressure: None,
@@ -370,18 +369,12 @@ impl Hf {
         w.time - self.t0
     }
 
-    /// Cycles of injection to the pressure maximum (the breakdown pressure's, once the flag
-    /// has turned).
-    pub fn cycles_to_peak(&self) -> u64 {
-        self.peak_steps - self.steps0
-    }
-
-    /// The warning for a breakdown that came too few cycles into the injection for the run's
-    /// step factor of density scaling (`numerics.density_scaling_step_factor` above 1): below
-    /// [`STEP_FACTOR_MIN_CYCLES`] the longer step was measured to move the breakdown pressure.
-    pub fn step_factor_warning(&self, w: &World) -> Option<String> {
+    /// The warning for a breakdown that came too few cycles into the injection (`n`, to the
+    /// pressure maximum) for the run's step factor of density scaling
+    /// (`numerics.density_scaling_step_factor` above 1): below [`STEP_FACTOR_MIN_CYCLES`] the
+    /// longer step was measured to move the breakdown pressure.
+    pub fn step_factor_warning(&self, w: &World, n: u64) -> Option<String> {
         let f = w.ds_step_factor;
-        let n = self.cycles_to_peak();
         (self.breakdown && f > 1.0 && n < STEP_FACTOR_MIN_CYCLES).then(|| {
             format!(
                 "numerics.density_scaling_step_factor = {f}: the breakdown pressure came {n} \

@@ -37,12 +37,12 @@ def ramp_input(t_end=STOP):
     )
 
 
-def simulate(fmu_path, h, derivatives, inputs=None, stop=STOP, **extra):
+def simulate(fmu_path, h, derivatives, inputs=None, stop=STOP, logger=None, **extra):
     sv = dict(SMALL, **extra)
     return fmpy.simulate_fmu(
         fmu_path, stop_time=stop, output_interval=h, start_values=sv,
         input=ramp_input(stop) if inputs is None else inputs, output=OUT,
-        set_input_derivatives=derivatives,
+        set_input_derivatives=derivatives, logger=logger,
     )
 
 
@@ -273,11 +273,8 @@ def test_a_step_factor_too_long_for_the_injection_warns_and_the_run_goes_on(fmu_
 
     inputs = np.array([(0.0, 1e-4), (2e-3, 1e-4)],
                       dtype=[("time", float), ("injection_rate", float)])
-    r = fmpy.simulate_fmu(
-        fmu_path, stop_time=2e-3, output_interval=1e-4,
-        start_values=dict(SMALL, density_scaling_step_factor=10.0), input=inputs,
-        output=["breakdown", "crack_count"], logger=logger,
-    )
+    r = simulate(fmu_path, 1e-4, False, inputs=inputs, stop=2e-3, logger=logger,
+                 density_scaling_step_factor=10.0)
     assert r["breakdown"][-1] and r["crack_count"][-1] > 0
     assert abs(r["time"][-1] - 2e-3) < 1e-9
     warned = [m for st, c, m in msgs
