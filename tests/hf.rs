@@ -85,6 +85,7 @@ fn small_sample_breaks_down_and_fractures_along_the_largest_stress() {
             assert!(hf.series.len() > 10);
             assert!(sim.monitor.records.iter().all(|r| r.time >= hf.t0));
         }
+        series_times_increase(&sim);
         // the end rule follows the fracture grown from the hole, which lies within the
         // farthest crack's reach
         assert!(h.fracture_connected_extent_m <= h.fracture_extent_m);
@@ -463,6 +464,24 @@ fn a_lone_crack_near_a_wall_does_not_end_the_run() {
     assert!(h0.injection_time_s < h.injection_time_s);
 }
 
+/// The time series has one row per time: the row of the cycle that ended the run is not
+/// written twice when that cycle also wrote its record row (t_max a multiple of the record
+/// interval).
+fn series_times_increase(sim: &Simulation) {
+    let SceneState::Hf(hf) = &sim.scene else {
+        panic!("not an hf run")
+    };
+    assert!(!hf.series.is_empty());
+    for w in hf.series.windows(2) {
+        assert!(
+            w[1].time_s > w[0].time_s,
+            "rows at {} and {} s",
+            w[0].time_s,
+            w[1].time_s
+        );
+    }
+}
+
 /// A run that ends at t_max without a breakdown says why in its warnings. At the default
 /// permeability (k0 = 1e-13) and the paper's rate the 4 mm sample leaks off: the hole
 /// pressure levels off near the steady radial Darcy pressure `Q*mu*ln(R/a)/(2*pi*k)` through
@@ -481,6 +500,7 @@ fn a_run_without_breakdown_says_why() {
     let h = s.hf.as_ref().unwrap();
     assert!(!h.breakdown && s.cracks.total == 0);
     assert_eq!(h.end_reason, Some(EndReason::TMax));
+    series_times_increase(&sim);
     let k = 1e-13 * (1.0f64 - s.sample.hydrate_saturation).powf(2.5);
     let half = 0.5 * (sim.world.walls[1].pos - sim.world.walls[0].pos);
     let darcy = steady_radial_pressure(5e-7, p.fluid.viscosity, k, half, p.hf.hole_radius);

@@ -649,6 +649,15 @@ impl Hf {
         }
     }
 
+    /// The last row of the time series, at the end: not written again when the cycle that
+    /// ended the run has just written its record row (the same time, the same values).
+    fn push_final_point(&mut self, w: &World, mon: &CrackMonitor) {
+        let pt = self.point(w, mon);
+        if self.series.last().map(|q| q.time_s) != Some(pt.time_s) {
+            self.series.push(pt);
+        }
+    }
+
     /// Advance by up to `n` cycles, and not past the cycle boundary nearest to injection
     /// time `until` (a cycle is taken while its midpoint is at or before `until`; cycles
     /// are never shortened, so where a caller stops does not change the step grid).
@@ -667,10 +676,7 @@ impl Hf {
             // it at the first one past t_max, below)
             self.end_reason = Some(EndReason::TMax);
             self.finished = true;
-            let pt = self.point(w, mon);
-            if self.series.last().map(|q| q.time_s) != Some(pt.time_s) {
-                self.series.push(pt);
-            }
+            self.push_final_point(w, mon);
             return Ok(true);
         }
         for _ in 0..n {
@@ -757,8 +763,7 @@ impl Hf {
             if let Some(r) = reason {
                 self.end_reason = Some(r);
                 self.finished = true;
-                let pt = self.point(w, mon);
-                self.series.push(pt);
+                self.push_final_point(w, mon);
             }
             w.times.monitors += clock.elapsed().as_secs_f64();
         }
