@@ -115,6 +115,18 @@ const MAGIC: &str = "hbsfrac FMU state";
 /// inputs held are their values at the communication point, ramps included).
 const STATE_FORMAT: u32 = SNAPSHOT_FORMAT * 100 + 2;
 
+/// The version a serialised state carries, and must match to be restored: the package
+/// version and the hash of the sources the library was built from, so that a state made by
+/// other code (which may have prepared its network or its sample otherwise) is refused
+/// rather than continued with this code.
+fn build_version() -> String {
+    format!(
+        "{}+{}",
+        env!("CARGO_PKG_VERSION"),
+        crate::simulation::SOURCE_HASH
+    )
+}
+
 pub struct Instance {
     pub name: String,
     log: LogFn,
@@ -342,6 +354,7 @@ impl Instance {
         if let Err(s) = self.allowed(F, &[InitializationMode]) {
             return s;
         }
+        self.trace(|| F.into());
         let params = self.params();
         if let Err(e) = params.validate() {
             let which = match &e {
@@ -962,7 +975,7 @@ impl Instance {
             magic: MAGIC.into(),
             format: STATE_FORMAT,
             guid: model::GUID.into(),
-            version: env!("CARGO_PKG_VERSION").into(),
+            version: build_version(),
             params_hash: Self::hash_params(&params),
             params,
         }
@@ -1010,12 +1023,15 @@ impl Instance {
             Ok(h) if h.magic == MAGIC => h,
             _ => return Err(self.error(F, "the bytes are not a serialised hbsfrac FMU state")),
         };
-        if header.guid != model::GUID || header.format != STATE_FORMAT {
+        if header.guid != model::GUID
+            || header.format != STATE_FORMAT
+            || header.version != build_version()
+        {
             return Err(self.error(
                 F,
                 format!(
                     "the state comes from another build (hbsfrac {}, GUID {}, state format {}); this FMU is hbsfrac {}, GUID {}, state format {}",
-                    header.version, header.guid, header.format, env!("CARGO_PKG_VERSION"), model::GUID, STATE_FORMAT
+                    header.version, header.guid, header.format, build_version(), model::GUID, STATE_FORMAT
                 ),
             ));
         }
@@ -1431,6 +1447,39 @@ mod tests {
         assert_eq!(i.enter_initialization_mode(), Status::Ok);
         assert_eq!(i.exit_initialization_mode(), Status::Ok);
         i
+    }
+
+    /// A serialised state carries the build it came from (the package version and the
+    /// sources' hash) and is refused by an FMU built from other sources, with a message
+    /// naming both; the same build restores it.
+    #[test]
+    fn a_state_from_other_sources_is_refused() {
+        let log = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+        let mut i = small(log.clone());
+        let st = i.get_state(None).unwrap();
+        let bytes = i.serialize_state(st).unwrap();
+        assert!(i.deserialize_state(&bytes, None).is_ok());
+        let mine = build_version();
+        let other = format!(
+            "{}+{}",
+            env!("CARGO_PKG_VERSION"),
+            "0".repeat(crate::simulation::SOURCE_HASH.len())
+        );
+        assert_ne!(mine, other);
+        assert_eq!(mine.len(), other.len());
+        let at = bytes
+            .windows(mine.len())
+            .position(|w| w == mine.as_bytes())
+            .expect("the header holds the build");
+        let mut forged = bytes.clone();
+        forged[at..at + mine.len()].copy_from_slice(other.as_bytes());
+        log.lock().unwrap().clear();
+        assert!(i.deserialize_state(&forged, None).is_err());
+        let msg = log.lock().unwrap().join("\n");
+        assert!(
+            msg.contains("another build") && msg.contains(&other) && msg.contains(&mine),
+            "{msg}"
+        );
     }
 
     /// An instability found while stepping (here a particle's velocity made NaN, as a blown-up
