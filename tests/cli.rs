@@ -188,6 +188,19 @@ fn bad_input_is_refused_with_field_and_range() {
         all.extend_from_slice(args);
         refused(&all, needles);
     }
+    // nor is what the calibration sets, or another scene's flag; its seeds count from 1
+    let calibration_cases: [(&[&str], &[&str]); 5] = [
+        (&["--sh", "0.3"], &["--sh", "--sh-list"]),
+        (&["--seed", "2"], &["--seed", "--seeds"]),
+        (&["--sigma-x", "1e6"], &["--sigma-x", "an hf flag"]),
+        (&["--scene", "biaxial"], &["--scene", "brazilian"]),
+        (&["--seeds", "0"], &["--seeds", "[1, 1000]"]),
+    ];
+    for (args, needles) in calibration_cases {
+        let mut all = vec!["calibrate"];
+        all.extend_from_slice(args);
+        refused(&all, needles);
+    }
     // a per-point factor the run's parameters do not allow is refused before any run
     refused(
         &[
@@ -239,6 +252,31 @@ fn the_brazilian_strength_set_loads() {
     assert_eq!(fj["friction_angle_deg"], 10.0);
     assert_eq!(pb["friction_angle_deg"], 10.0);
     assert_eq!(v["scene"], "hf");
+}
+
+/// Flags override a scene file: `--rate` is a constant rate also where the file has a rate
+/// schedule, and `--rate-schedule` replaces the file's.
+#[test]
+fn a_rate_flag_replaces_a_scene_files_schedule() {
+    let dir = tmp("rate_over_schedule");
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("scene.toml");
+    std::fs::write(&file, "[hf]\nrate_schedule = [[0.0, 1e-7], [1.0, 1e-6]]\n").unwrap();
+    let file = file.to_str().unwrap();
+    let v = printed_params(&["run", "--params", file, "--print-params"]);
+    assert_eq!(v["hf"]["rate_schedule"].as_array().unwrap().len(), 2);
+    let v = printed_params(&["run", "--params", file, "--rate", "3e-7", "--print-params"]);
+    assert_eq!(v["hf"]["injection_rate"], 3e-7);
+    assert!(v["hf"]["rate_schedule"].as_array().unwrap().is_empty());
+    let v = printed_params(&[
+        "run",
+        "--params",
+        file,
+        "--rate-schedule",
+        "0:2e-7,2:4e-7,3:5e-7",
+        "--print-params",
+    ]);
+    assert_eq!(v["hf"]["rate_schedule"].as_array().unwrap().len(), 3);
 }
 
 /// `examples/paper_tight.toml` is the configuration of docs/studies.md's runs at the paper's
@@ -386,6 +424,10 @@ fn a_step_factor_too_long_for_the_injection_is_warned_of() {
     assert!(o.status.success(), "{err}");
     let a = summary(&out);
     assert_eq!(a["breakdown"], true);
+    // the state at breakdown is drawn without --pictures-at or --checkpoint-every
+    for f in ["force_chains_breakdown.png", "force_chains_breakdown.vtk"] {
+        assert!(out.join(f).exists(), "no {f}");
+    }
     let n = a["cycles_to_peak"].as_u64().unwrap();
     let w = a["warnings"].as_array().unwrap();
     assert_eq!(w.len(), 1, "{w:?}");

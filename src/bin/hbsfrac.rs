@@ -126,7 +126,11 @@ struct ParamArgs {
     #[arg(long)]
     scene: Option<String>,
     /// Numerical preset: fast, balanced (the default; `default` is accepted), accurate or
-    /// reference (docs/accuracy.md).
+    /// reference (docs/accuracy.md). It sets the numerical knobs numerics.dt_safety,
+    /// hf.density_scaling, numerics.density_scaling_quantile,
+    /// numerics.density_scaling_step_factor, fluid.kf_scale, fluid.method,
+    /// fluid.solver_tolerance, fluid.solve_interval and fluid.separation_gap, over a scene
+    /// file's values; --set and the other flags apply after it.
     #[arg(long)]
     preset: Option<String>,
     /// hf: in-situ stress on the walls normal to x (Pa).
@@ -135,7 +139,8 @@ struct ParamArgs {
     /// hf: in-situ stress on the walls normal to y (Pa).
     #[arg(long)]
     sigma_y: Option<f64>,
-    /// hf: injection rate (m^3/s per metre of thickness).
+    /// hf: injection rate (m^3/s per metre of thickness); a constant rate, in place of a
+    /// scene file's hf.rate_schedule.
     #[arg(long)]
     rate: Option<f64>,
     /// hf: injection-rate schedule, linearly interpolated and constant beyond its ends:
@@ -329,7 +334,7 @@ struct CalArgs {
     /// Saturations to test.
     #[arg(long, value_delimiter = ',', default_value = "0,0.2,0.4,0.6")]
     sh_list: Vec<f64>,
-    /// Seeds per saturation (1..=N).
+    /// Seeds per saturation: seeds 1..=N (N in [1, 1000]).
     #[arg(long, default_value_t = 3)]
     seeds: u64,
     #[arg(long, default_value = "out/calibration")]
@@ -488,7 +493,9 @@ fn resolve(a: &ParamArgs) -> Result<Params, Error> {
         p.hf.sigma_y = v;
     }
     if let Some(v) = a.rate {
+        // a constant rate: a scene file's schedule would otherwise override it
         p.hf.injection_rate = v;
+        p.hf.rate_schedule.clear();
     }
     if let Some(v) = &a.rate_schedule {
         p.hf.rate_schedule = parse_schedule(v)?;
@@ -575,15 +582,6 @@ fn opts(a: &ParamArgs) -> RunOptions {
     }
 }
 
-fn run_one(p: Params, o: &RunOptions, quiet: bool) -> Result<(Simulation, Summary), Error> {
-    let bar = progress_bar(quiet, &p);
-    let mut sim = Simulation::with_options(p, o)?;
-    bar.set_message(format!("{}: loading", sim.params.scene.name()));
-    let summary = sim.run(|f| bar.set_position((f * 1000.0) as u64))?;
-    bar.finish_and_clear();
-    Ok((sim, summary))
-}
-
 /// Run `sim` to its end, watched by `w` (checkpoints, pictures).
 fn run_watched(
     mut sim: Simulation,
@@ -591,10 +589,20 @@ fn run_watched(
     quiet: bool,
 ) -> Result<(Simulation, Summary), Error> {
     let bar = progress_bar(quiet, &sim.params);
+    run_watched_with(&mut sim, w, bar).map(|s| (sim, s))
+}
+
+/// [`run_watched`] with a progress bar made before the simulation (which shows while the
+/// sample is prepared).
+fn run_watched_with(
+    sim: &mut Simulation,
+    w: &mut Watch,
+    bar: ProgressBar,
+) -> Result<Summary, Error> {
     bar.set_message(format!("{}: loading", sim.params.scene.name()));
     let summary = sim.run_observed(w, |f| bar.set_position((f * 1000.0) as u64))?;
     bar.finish_and_clear();
-    Ok((sim, summary))
+    Ok(summary)
 }
 
 fn progress_bar(quiet: bool, p: &Params) -> ProgressBar {
@@ -757,15 +765,14 @@ fn cmd_run(mut a: RunArgs) -> Result<(), Error> {
         ));
     }
     pictures.sort_by(f64::total_cmp);
-    let (sim, s) = if checkpoint.is_none() && pictures.is_empty() {
-        run_one(p, &opts(&a.p), a.quiet)?
-    } else {
-        let sim = Simulation::with_options(p, &opts(&a.p))?;
-        let t = sim.scene_time();
-        let checkpoint = checkpoint.map(|(every, path)| (every, t + every, path));
-        let mut w = Watch::new(&sim, checkpoint, pictures, a.out.clone());
-        run_watched(sim, &mut w, a.quiet)?
-    };
+    // always watched: the hf state at breakdown is drawn in every run (the bar shows while
+    // the sample is prepared)
+    let bar = progress_bar(a.quiet, &p);
+    let mut sim = Simulation::with_options(p, &opts(&a.p))?;
+    let t = sim.scene_time();
+    let checkpoint = checkpoint.map(|(every, path)| (every, t + every, path));
+    let mut w = Watch::new(&sim, checkpoint, pictures, a.out.clone());
+    let s = run_watched_with(&mut sim, &mut w, bar)?;
     finish(&a.out, &sim, &s, a.quiet)
 }
 
@@ -825,6 +832,49 @@ fn finish(out: &std::path::Path, sim: &Simulation, s: &Summary, quiet: bool) -> 
 }
 
 fn cmd_calibrate(a: CalArgs) -> Result<(), Error> {
+    // the calibration sets the scene, Sh and the seed of each run; the other scenes' flags
+    // would set nothing the Brazilian test uses
+    let p = &a.p;
+    let fixed = [
+        ("--sh", p.sh.is_some(), "the saturations are --sh-list"),
+        ("--seed", p.seed.is_some(), "the seeds are 1..=--seeds"),
+        ("--sigma-x", p.sigma_x.is_some(), "an hf flag"),
+        ("--sigma-y", p.sigma_y.is_some(), "an hf flag"),
+        ("--rate", p.rate.is_some(), "an hf flag"),
+        ("--rate-schedule", p.rate_schedule.is_some(), "an hf flag"),
+        ("--hole-radius", p.hole_radius.is_some(), "an hf flag"),
+        ("--t-max", p.t_max.is_some(), "an hf flag"),
+        ("--width", p.width.is_some(), "an hf and biaxial flag"),
+        ("--height", p.height.is_some(), "an hf and biaxial flag"),
+        ("--confining", p.confining.is_some(), "a biaxial flag"),
+        ("--strain-rate", p.strain_rate.is_some(), "a biaxial flag"),
+        ("--max-strain", p.max_strain.is_some(), "a biaxial flag"),
+    ];
+    if let Some((flag, _, why)) = fixed.iter().find(|f| f.1) {
+        return Err(Error::param(
+            flag,
+            "given",
+            format!(
+                "not a flag of `calibrate` ({why}): it runs the Brazilian test at each Sh of \
+                 --sh-list for seeds 1..=--seeds; use `hbsfrac run` for other values"
+            ),
+        ));
+    }
+    if let Some(s) = &p.scene {
+        if s.parse::<SceneKind>()? != SceneKind::Brazilian {
+            return Err(Error::param(
+                "--scene",
+                s,
+                "brazilian: the calibration is of the Brazilian test",
+            ));
+        }
+    }
+    if !(1..=1000).contains(&a.seeds) {
+        return Err(Error::param("--seeds", a.seeds, "an integer in [1, 1000]"));
+    }
+    if a.sh_list.is_empty() {
+        return Err(Error::param("--sh-list", "empty", "at least one Sh"));
+    }
     let mut base = resolve(&a.p)?;
     base.scene = SceneKind::Brazilian;
     std::fs::create_dir_all(&a.out).map_err(|e| Error::io(a.out.display().to_string(), e))?;
@@ -1075,7 +1125,10 @@ fn run_jobs(
                         );
                     }
                     let Some(every) = checkpoint_every else {
-                        let (sim, s) = run_one(p, o, true)?;
+                        // watched for the picture at breakdown, as in `run`
+                        let sim = Simulation::with_options(p, o)?;
+                        let mut w = Watch::new(&sim, None, Vec::new(), dir.clone());
+                        let (sim, s) = run_watched(sim, &mut w, true)?;
                         hbsfrac::io::write_outputs(&dir, &sim, &s)?;
                         report(name, &s);
                         return Ok(s);
