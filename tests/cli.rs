@@ -398,6 +398,29 @@ fn hf_run_writes_its_outputs() {
             assert!(text.starts_with("# vtk DataFile Version 3.0"), "{f}");
         }
     }
+    crack_files_hold_the_cracks(&out, &a);
+}
+
+/// cracks.csv has one row per crack of the summary's count, ae.csv's windows sum to it.
+fn crack_files_hold_the_cracks(out: &std::path::Path, a: &serde_json::Value) {
+    let total = a["cracks"]["total"].as_u64().unwrap();
+    let cracks = std::fs::read_to_string(out.join("cracks.csv")).unwrap();
+    let mut lines = cracks.lines();
+    assert!(lines.next().unwrap().starts_with("time_s,x_m,y_m"));
+    let rows: Vec<&str> = lines.collect();
+    assert_eq!(rows.len() as u64, total);
+    let tensile = rows.iter().filter(|r| r.contains(",tensile,")).count() as u64;
+    assert_eq!(tensile, a["cracks"]["tensile"].as_u64().unwrap());
+    let ae = std::fs::read_to_string(out.join("ae.csv")).unwrap();
+    let mut lines = ae.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "window_start_s,window_end_s,ae_count"
+    );
+    let sum: u64 = lines
+        .map(|l| l.rsplit(',').next().unwrap().parse::<u64>().unwrap())
+        .sum();
+    assert_eq!(sum, total);
 }
 
 /// A run whose breakdown came too few cycles into the injection for its step factor ends
@@ -428,6 +451,8 @@ fn a_step_factor_too_long_for_the_injection_is_warned_of() {
     for f in ["force_chains_breakdown.png", "force_chains_breakdown.vtk"] {
         assert!(out.join(f).exists(), "no {f}");
     }
+    assert!(a["cracks"]["total"].as_u64().unwrap() > 0);
+    crack_files_hold_the_cracks(&out, &a);
     let n = a["cycles_to_peak"].as_u64().unwrap();
     let w = a["warnings"].as_array().unwrap();
     assert_eq!(w.len(), 1, "{w:?}");

@@ -137,7 +137,41 @@ fn merging_conserves_fluid_mass() {
     let pv_before: f64 = (0..f.dom.len())
         .map(|d| f.dom.pressure[d] * f.dom.volume[d])
         .sum();
+    let old_half = f.topo.half_edges.clone();
+    let (p_old, v_old) = (f.dom.pressure.clone(), f.dom.volume.clone());
     f.rebuild_with(&w, edges);
+    // domain by domain: each new domain is the union of the old ones whose boundary it
+    // keeps (found from the half-edges both networks share); its volume is theirs, and its
+    // pressure their volume-weighted mean, which leaves an unmerged domain's as it was
+    let mut sources = vec![std::collections::BTreeSet::new(); f.dom.len()];
+    for &(a, b, dn) in &f.topo.half_edges {
+        if let Ok(k) = old_half.binary_search_by(|&(x, y, _)| (x, y).cmp(&(a, b))) {
+            sources[dn as usize].insert(old_half[k].2 as usize);
+        }
+    }
+    let mut owner = vec![None; v_old.len()];
+    let mut merged = 0;
+    for (dn, src) in sources.iter().enumerate() {
+        assert!(!src.is_empty(), "new domain {dn} keeps no old boundary");
+        for &d in src {
+            assert!(owner[d].is_none(), "old domain {d} in two new ones");
+            owner[d] = Some(dn);
+        }
+        let vsum: f64 = src.iter().map(|&d| v_old[d]).sum();
+        let pv: f64 = src.iter().map(|&d| p_old[d] * v_old[d]).sum();
+        let (v, p) = (f.dom.volume[dn], f.dom.pressure[dn]);
+        assert!(
+            (v - vsum).abs() < 1e-9 * vsum,
+            "domain {dn}: volume {v:e}, its parts' {vsum:e}"
+        );
+        assert!(
+            (p - pv / vsum).abs() < 1e-9 * (pv / vsum),
+            "domain {dn} from {src:?}: {p:e} Pa, the volume-weighted mean {:e}",
+            pv / vsum
+        );
+        merged += usize::from(src.len() > 1);
+    }
+    assert!(merged >= 1, "no domains merged");
     let after = total(&f);
     assert!(f.dom.len() < n_before);
     assert!(

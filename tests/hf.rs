@@ -132,10 +132,15 @@ fn hf_is_reproducible_across_thread_counts() {
             SceneState::Hf(h) => h.fluid.dom.pressure.clone(),
             _ => unreachable!(),
         };
-        (sim.state_hash(), pr)
+        (sim.state_hash(), pr, sim.summary().sample.from_cache)
     };
-    let (h1, p1) = go(1, false);
-    let (h2, p2) = go(2, true);
+    let (h1, p1, fresh) = go(1, false);
+    assert!(!fresh);
+    // the first run with the cache stores the sample if it is not there yet, the second
+    // reads it
+    go(2, true);
+    let (h2, p2, cached) = go(2, true);
+    assert_eq!(cached, hbsfrac::sample::cache::cache_dir().is_some());
     assert_eq!(h1, h2);
     assert_eq!(p1.len(), p2.len());
     assert!(p1.iter().zip(&p2).all(|(a, b)| a.to_bits() == b.to_bits()));
@@ -356,11 +361,16 @@ fn a_negative_rate_withdraws_fluid_and_the_balance_closes() {
     }
     let s = sim.summary();
     let h = s.hf.as_ref().unwrap();
-    // net: 2e-5 over 0.41 ms in, then out over the remaining 0.39 ms
-    let net = 2e-5 * 4.1e-4 - 2e-5 * 3.9e-4;
+    // net: the schedule's integral to t_max, 2e-5 over 0.4 ms in, the ramp's 20 us (its
+    // in and out cancel), then out over the remaining 0.38 ms; the cycles take the rate at
+    // their start and the run ends on the first one past t_max, so within 2 q*dt (here 9 %
+    // of the net, 0.2 % of the volume that went in and out)
+    let net = 2e-5 * 4e-4 - 2e-5 * (8e-4 - 4.2e-4);
+    let tol = 2.0 * 2e-5 * sim.world.dt;
+    assert!(tol < 0.15 * net, "dt {:e}", sim.world.dt);
     assert!(
-        (h.injected_volume_m3 - net).abs() < 0.05 * 2e-5 * 4e-4,
-        "injected {:e} (expected about {net:e})",
+        (h.injected_volume_m3 - net).abs() < tol,
+        "injected {:e} (expected {net:e} within {tol:e})",
         h.injected_volume_m3
     );
     assert!(

@@ -144,7 +144,13 @@ fn hexagonal_lattice_modulus() {
         "E {e_meas:e} vs {e_exact:e}"
     );
     let nu = -eyy / exx;
-    assert!((nu - nu_exact).abs() < 0.02, "nu {nu} vs {nu_exact}");
+    eprintln!("E {e_meas:e} (exact {e_exact:e}), nu {nu} (exact {nu_exact})");
+    // nu comes out 5.8 % low (0.0857 against 0.0909; the lateral strain of a finite lattice
+    // of 2 % E error), so its bound is 8 % where E's is 2 %
+    assert!(
+        (nu - nu_exact).abs() < 0.08 * nu_exact,
+        "nu {nu} vs {nu_exact}"
+    );
 }
 
 /// A bonded sample with unbreakable bonds, undamped, shaken with random velocities that

@@ -14,14 +14,35 @@ fn measured_saturation_meets_request() {
         p.sample.hydrate_saturation = sh;
         p.seed = 3;
         let s = hbsfrac::sample::prepare_bonded(&p, 3e-3, 3e-3).unwrap();
+        // Sh measured here from the particles and the walls, not by the preparation's own
+        // function: hydrate disk area over the pore space of the box (its area less the
+        // sediment disks')
+        let w = &s.world;
+        let (mut a_sed, mut a_hyd) = (0.0, 0.0);
+        for (&r, &k) in w.p.radius.iter().zip(&w.p.kind) {
+            let a = std::f64::consts::PI * r * r;
+            match k {
+                hbsfrac::model::Kind::Sediment => a_sed += a,
+                hbsfrac::model::Kind::Hydrate => a_hyd += a,
+            }
+        }
+        let (x, y): (Vec<_>, Vec<_>) = w
+            .walls
+            .iter()
+            .partition(|wall| wall.axis == hbsfrac::model::Axis::X);
+        assert_eq!((x.len(), y.len()), (2, 2));
+        let area = (x[0].pos - x[1].pos).abs() * (y[0].pos - y[1].pos).abs();
+        let measured = a_hyd / (area - a_sed);
         assert!(
-            (s.hydrate_saturation - sh).abs() <= 0.01,
-            "requested {sh}, measured {}",
+            (measured - sh).abs() <= 0.01,
+            "requested {sh}, measured {measured}"
+        );
+        // and the sample reports that number
+        assert!(
+            (measured - s.hydrate_saturation).abs() < 1e-12,
+            "reported {}, measured {measured}",
             s.hydrate_saturation
         );
-        // the same number recomputed from the world
-        let again = hbsfrac::sample::saturation(&s.world);
-        assert!((again - s.hydrate_saturation).abs() < 1e-12);
         assert!(
             s.porosity > 0.08 && s.porosity < 0.6,
             "porosity {}",

@@ -162,7 +162,7 @@ fn a_fluid_solve_interval_is_capped_by_the_fluid_stiffness_and_keeps_the_balance
     let (pb1, _, _, _) = run(1);
     let (pb10, balance, hold, cracks) = run(10);
     let (pb1, pb10) = (pb1.expect("breakdown"), pb10.expect("breakdown"));
-    assert!((2..10).contains(&hold), "hold {hold}");
+    assert_eq!(hold, 2, "the cap allows {hold} cycles");
     assert!(balance < 1e-9, "{balance:e}");
     assert!(cracks > 0);
     assert!((pb10 / pb1 - 1.0).abs() < 0.02, "Pb {pb10} against {pb1}");
@@ -207,9 +207,14 @@ fn injection_rates_up_to_the_limit_run_stably() {
         h.end_reason,
         s.steps
     );
-    assert!(h.peak_pressure_pa.is_finite() && h.peak_pressure_pa > 1e6);
-    assert!(s.cracks.total > 0);
-    assert!(h.fluid_balance_error < 1e-9 && s.finished && h.end_reason.is_some());
+    assert!(
+        (h.peak_pressure_pa / 7.91e6 - 1.0).abs() < 0.05,
+        "peak {:e} Pa",
+        h.peak_pressure_pa
+    );
+    assert!(h.breakdown && s.cracks.total > 0);
+    assert!(h.fluid_balance_error < 1e-9 && s.finished);
+    assert_eq!(h.end_reason, Some(hbsfrac::scenes::hf::EndReason::Extent));
 }
 
 #[test]

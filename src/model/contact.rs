@@ -534,6 +534,14 @@ mod tests {
         // the rolling of j about its centre moves the contact point: shear resists it, and the
         // only moments are those of that shear force about each centre
         let fs = c.force_j.dot(Vec2::new(0.0, 1.0));
+        // the shear force is the joint's shear stiffness times the contact point's slip,
+        // r*wj*dt a step over 100 steps
+        let slip = r * 10.0 * 100.0 * 1e-6;
+        assert!(
+            (fs.abs() - c.ks * slip).abs() < 1e-9 * c.ks * slip,
+            "shear force {fs:e}, ks*slip {:e}",
+            c.ks * slip
+        );
         assert!((c.mom_j - (-r) * fs).abs() < 1e-12 * fs.abs().max(1e-30));
         assert!((c.mom_i - (-(r * fs))).abs() < 1e-12 * fs.abs().max(1e-30));
         assert_eq!(c.mb, 0.0);

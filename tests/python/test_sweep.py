@@ -50,4 +50,14 @@ def test_sweep_gathers_every_task_and_reports_failures(client, fmu_path):
         assert t["tasks"] == 2
         assert t["failed"] == (2 if t["hydrate_saturation"] == 1.5 else 0)
         if t["failed"] == 0:
-            assert t["crack_count_mean"] >= 0 and t["wall_time_s_mean"] > 0
+            # the table's means are those of its point's two tasks
+            mine = [r for r in ok if r["injection_rate"] == t["injection_rate"]]
+            assert len(mine) == 2
+            for key in ("crack_count", "fracture_extent", "wall_time_s"):
+                xs = [float(r[key]) for r in mine]
+                mean = sum(xs) / 2
+                assert abs(t[key + "_mean"] - mean) <= 1e-12 * max(abs(mean), 1.0), key
+                # the sample standard deviation of two: |a - b| / sqrt(2)
+                sd = abs(xs[0] - xs[1]) / 2 ** 0.5
+                assert abs(t[key + "_spread"] - sd) <= 1e-12 * max(sd, 1.0), key
+            assert t["wall_time_s_mean"] > 0
