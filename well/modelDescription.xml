@@ -48,6 +48,7 @@
   <LogCategories>
     <Category name="logStatusError" description="Calls that return fmi2Error: illegal call sequence, bad arguments"/>
     <Category name="logStatusWarning" description="Calls that return fmi2Warning"/>
+    <Category name="logStatusDiscard" description="Status queries that return fmi2Discard (a status this unit does not give)"/>
     <Category name="logCalls" description="Steps and initialisation, with sub-step counts"/>
   </LogCategories>
 

@@ -54,6 +54,9 @@ pub trait Slave: Sized {
     fn error(&self, func: &str, msg: String) -> Status;
     /// Log a warning (a resource location that cannot be used, ...).
     fn warn(&self, func: &str, msg: String);
+    /// Log that `func` cannot give the status asked for; returns [`Status::Discard`], what
+    /// FMI 2.0 (section 4.2.3) asks of a slave that cannot retrieve a status.
+    fn unavailable(&self, func: &str, msg: String) -> Status;
     /// An internal failure (a caught panic): log it and enter the error state.
     fn fail(&mut self, func: &str, msg: &str);
     fn set_debug_logging(&mut self, on: bool, categories: &[String]) -> Status;
@@ -120,6 +123,9 @@ pub mod ffi {
     const LAST_SUCCESSFUL_TIME: c_int = 2;
     const TERMINATED: c_int = 3;
 
+    /// `repr(C)`: the magic is the first 8 bytes of every unit's component, whatever its
+    /// instance type, so that [`instance`] reads only those of a foreign pointer.
+    #[repr(C)]
     struct Wrapper<S> {
         magic: u64,
         inst: S,
@@ -140,8 +146,12 @@ pub mod ffi {
         if c.is_null() {
             return None;
         }
+        // the magic alone first: a foreign allocation may be shorter than a Wrapper<S>
+        if (c as *const u64).read_unaligned() != S::MAGIC {
+            return None;
+        }
         let w = &mut *(c as *mut Wrapper<S>);
-        (w.magic == S::MAGIC).then_some(&mut w.inst)
+        Some(&mut w.inst)
     }
 
     /// Run `body` on the instance behind `c`, catching panics.
@@ -569,6 +579,11 @@ pub mod ffi {
         guard::<S>(c, func, |inst| inst.error(func, why.to_string()))
     }
 
+    /// A status this slave cannot give: fmi2Discard, logged with `why`.
+    pub unsafe fn unavailable<S: Slave>(c: Component, func: &str, why: &str) -> c_int {
+        guard::<S>(c, func, |inst| inst.unavailable(func, why.to_string()))
+    }
+
     pub unsafe fn set_real_input_derivatives<S: Slave>(
         c: Component,
         vr: *const c_uint,
@@ -614,7 +629,7 @@ pub mod ffi {
                 return null(inst, F, "value");
             }
             if kind != LAST_SUCCESSFUL_TIME {
-                return inst.error(
+                return inst.unavailable(
                     F,
                     format!("status kind {kind} is not a Real status (fmi2LastSuccessfulTime = 2)"),
                 );
@@ -634,7 +649,7 @@ pub mod ffi {
                 return null(inst, F, "value");
             }
             if kind != TERMINATED {
-                return inst.error(
+                return inst.unavailable(
                     F,
                     format!("status kind {kind} is not a Boolean status (fmi2Terminated = 3)"),
                 );
@@ -882,7 +897,7 @@ macro_rules! export_fmi2 {
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi2GetStatus(c: Component, _kind: c_int, _v: *mut c_int) -> c_int {
-                f::refuse::<$t>(
+                f::unavailable::<$t>(
                     c,
                     "fmi2GetStatus",
                     "fmi2DoStepStatus is only defined for asynchronous steps, which this FMU does not run",
@@ -898,7 +913,7 @@ macro_rules! export_fmi2 {
                 _kind: c_int,
                 _v: *mut c_int,
             ) -> c_int {
-                f::refuse::<$t>(c, "fmi2GetIntegerStatus", "there are no Integer statuses")
+                f::unavailable::<$t>(c, "fmi2GetIntegerStatus", "there are no Integer statuses")
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi2GetBooleanStatus(
@@ -914,7 +929,7 @@ macro_rules! export_fmi2 {
                 _kind: c_int,
                 _v: *mut *const c_char,
             ) -> c_int {
-                f::refuse::<$t>(
+                f::unavailable::<$t>(
                     c,
                     "fmi2GetStringStatus",
                     "there is no pending asynchronous step",

@@ -37,6 +37,8 @@ fn percent_decode(s: &str) -> Result<String, String> {
         if b[k] == b'%' {
             let hex = s
                 .get(k + 1..k + 3)
+                // two hex digits (from_str_radix alone would take a sign, "%+4")
+                .filter(|h| h.bytes().all(|c| c.is_ascii_hexdigit()))
                 .and_then(|h| u8::from_str_radix(h, 16).ok())
                 .ok_or_else(|| format!("bad percent escape in {s:?}"))?;
             out.push(hex);
@@ -68,6 +70,8 @@ mod tests {
         assert!(file_uri_to_path("http://x/y").is_err());
         assert!(file_uri_to_path("file://server/share").is_err());
         assert!(file_uri_to_path("file:///bad%2").is_err());
+        assert!(file_uri_to_path("file:///bad%+4").is_err());
+        assert!(file_uri_to_path("file:///bad%-1").is_err());
         assert!(file_uri_to_path("file:relative").is_err());
     }
 }

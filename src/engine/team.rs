@@ -60,9 +60,18 @@ struct Shared {
     wake: Condvar,
     quit: AtomicBool,
     panicked: AtomicBool,
+    /// The first panic of the pass, raised again in the caller once every part is done.
+    payload: Mutex<Option<Box<dyn std::any::Any + Send>>>,
 }
 
 impl Shared {
+    /// Note a part's panic, keeping the first one's payload (its message).
+    fn keep_panic(&self, p: Box<dyn std::any::Any + Send>) {
+        let mut kept = self.payload.lock().unwrap_or_else(|e| e.into_inner());
+        kept.get_or_insert(p);
+        self.panicked.store(true, Ordering::Relaxed);
+    }
+
     /// Claim and run parts of the pass of `epoch` until none is left.
     fn work(&self, epoch: u64) {
         loop {
@@ -84,8 +93,8 @@ impl Shared {
             // SAFETY: this part is claimed and not yet done, so the caller is still in `run`
             let f = unsafe { (*self.pass.load(Ordering::Acquire)).f };
             let part = part as usize;
-            if std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(part))).is_err() {
-                self.panicked.store(true, Ordering::Relaxed);
+            if let Err(p) = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(part))) {
+                self.keep_panic(p);
             }
             self.done.fetch_add(1, Ordering::Release);
         }
@@ -113,6 +122,7 @@ impl Team {
             wake: Condvar::new(),
             quit: AtomicBool::new(false),
             panicked: AtomicBool::new(false),
+            payload: Mutex::new(None),
         });
         let mut team = Team {
             shared,
@@ -164,8 +174,8 @@ impl Team {
             s.wake.notify_all();
         }
         if parts > 0 {
-            if std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(0))).is_err() {
-                s.panicked.store(true, Ordering::Relaxed);
+            if let Err(p) = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(0))) {
+                s.keep_panic(p);
             }
             s.done.fetch_add(1, Ordering::Release);
         }
@@ -181,7 +191,12 @@ impl Team {
             }
         }
         if s.panicked.swap(false, Ordering::Relaxed) {
-            panic!("a parallel part of the cycle panicked");
+            // the part's own panic, with its message, on the calling thread
+            let p = s.payload.lock().unwrap_or_else(|e| e.into_inner()).take();
+            match p {
+                Some(p) => std::panic::resume_unwind(p),
+                None => panic!("a parallel part of the cycle panicked"),
+            }
         }
     }
 }
@@ -430,7 +445,9 @@ mod tests {
                 }
             })
         }));
-        assert!(r.is_err());
+        // with the part's own message, which the FMU logs
+        let p = r.expect_err("the panic reaches the caller");
+        assert_eq!(p.downcast_ref::<&str>(), Some(&"part 1"));
         let n = AtomicU64::new(0);
         team.run(2, |_| {
             n.fetch_add(1, Ordering::Relaxed);

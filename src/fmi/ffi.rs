@@ -32,6 +32,14 @@ impl Slave for Instance {
     fn error(&self, func: &str, msg: String) -> Status {
         Instance::error(self, func, msg)
     }
+    fn unavailable(&self, func: &str, msg: String) -> Status {
+        self.log(
+            Status::Discard,
+            "logStatusDiscard",
+            &format!("{func}: {msg}"),
+        );
+        Status::Discard
+    }
     fn warn(&self, func: &str, msg: String) {
         self.log(
             Status::Warning,

@@ -270,9 +270,11 @@ impl Instance {
         if categories.is_empty() {
             self.categories.iter_mut().for_each(|c| *c = on);
         } else {
+            // every name checked before any is switched: a refused call changes nothing
+            let mut ks = Vec::with_capacity(categories.len());
             for c in categories {
                 match model::LOG_CATEGORIES.iter().position(|k| k == c) {
-                    Some(k) => self.categories[k] = on,
+                    Some(k) => ks.push(k),
                     None => {
                         return self.error(
                             "fmi2SetDebugLogging",
@@ -283,6 +285,9 @@ impl Instance {
                         )
                     }
                 }
+            }
+            for k in ks {
+                self.categories[k] = on;
             }
         }
         Status::Ok
@@ -1062,7 +1067,62 @@ impl Instance {
                 "the state has trailing bytes (damaged or truncated size)",
             ));
         }
+        if let Some(what) = inconsistency(&st) {
+            return Err(self.error(F, format!("the state is damaged: {what}")));
+        }
         self.store_state(F, existing, st)
+    }
+}
+
+/// What is wrong with a deserialised state that no state of this unit can be (bytes that
+/// decode but were damaged or made by hand), if anything: a value for each variable and
+/// input derivative, finite and inside the variable's range, finite times, and a
+/// simulation exactly where the phase has one.
+fn inconsistency(st: &FmuState) -> Option<String> {
+    let c = &st.core;
+    if c.values.len() != VARS.len() || c.derivs.len() != VARS.len() {
+        return Some(format!(
+            "{} values and {} derivatives for {} variables",
+            c.values.len(),
+            c.derivs.len(),
+            VARS.len()
+        ));
+    }
+    for (v, &x) in VARS.iter().zip(&c.values) {
+        let (lo, hi) = range(v);
+        if v.causality != Causality::Output && !(x >= lo && x <= hi) {
+            return Some(format!(
+                "{} = {x} outside [{}, {}]",
+                v.name,
+                num(lo),
+                num(hi)
+            ));
+        }
+    }
+    if let Some(x) = c.derivs.iter().find(|x| !x.is_finite()) {
+        return Some(format!("an input derivative is {x}"));
+    }
+    let times = [
+        c.start_time,
+        c.time,
+        c.last_successful,
+        c.stop_time.unwrap_or(0.0),
+    ];
+    if times.iter().any(|t| !t.is_finite()) {
+        return Some(format!("a time is not finite ({times:?})"));
+    }
+    let needs_sim = match c.phase {
+        Instantiated | InitializationMode => Some(false),
+        StepComplete | StepFailed | Terminated => Some(true),
+        Error => None,
+    };
+    match needs_sim {
+        Some(need) if need != st.sim.is_some() => Some(format!(
+            "the phase {:?} {} a simulation",
+            c.phase,
+            if need { "without" } else { "with" }
+        )),
+        _ => None,
     }
 }
 
@@ -1367,6 +1427,13 @@ mod tests {
         assert!(!on(&j, "logCalls") && on(&j, "logProgress"));
         assert_eq!(j.set_debug_logging(false, &[]), Status::Ok);
         assert!(!on(&j, "logProgress"));
+        // a list with an unknown name is refused whole: the known names before it stay
+        // as they were
+        assert_eq!(
+            j.set_debug_logging(true, &["logCalls".to_string(), "logNoSuch".to_string()]),
+            Status::Error
+        );
+        assert!(!on(&j, "logCalls"));
         let log = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
         let k = logged(&log);
         k.error("f", "an error");
@@ -1480,6 +1547,45 @@ mod tests {
             msg.contains("another build") && msg.contains(&other) && msg.contains(&mine),
             "{msg}"
         );
+    }
+
+    /// Bytes that decode but hold no state this unit could have made (a short vector of
+    /// values, a NaN input, a stepping phase without its simulation) are refused by
+    /// fmi2DeSerializeFMUstate, not found later by a panic.
+    #[test]
+    fn a_damaged_state_that_decodes_is_refused() {
+        let log = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+        let mut i = small(log.clone());
+        let p = i.get_state(None).unwrap();
+        let k = i.find_state("test", p).unwrap();
+        let good = FmuState {
+            core: i.states[k].core.clone(),
+            sim: i.states[k].sim.clone(),
+        };
+        // the good state's header (the parameters check passes) over a damaged body
+        let bytes_of = |st: &FmuState| {
+            let o = crate::simulation::bincode_options(u64::MAX);
+            let mut out = o.serialize(&Instance::state_header(&good)).unwrap();
+            o.serialize_into(&mut out, st).unwrap();
+            out
+        };
+        assert!(i.deserialize_state(&bytes_of(&good), None).is_ok());
+        let mut short = good.clone();
+        short.core.values.pop();
+        let mut nan = good.clone();
+        nan.core.values[var(Var::SigmaX)] = f64::NAN;
+        let mut bare = good.clone();
+        bare.sim = None;
+        for (st, what) in [
+            (short, "values and"),
+            (nan, "sigma_x = NaN"),
+            (bare, "without a simulation"),
+        ] {
+            log.lock().unwrap().clear();
+            assert!(i.deserialize_state(&bytes_of(&st), None).is_err(), "{what}");
+            let msg = log.lock().unwrap().join("\n");
+            assert!(msg.contains("damaged") && msg.contains(what), "{msg}");
+        }
     }
 
     /// An instability found while stepping (here a particle's velocity made NaN, as a blown-up

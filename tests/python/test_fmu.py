@@ -285,6 +285,19 @@ def test_the_end_rule_terminates_and_a_further_step_is_an_error(md, unzipped):
     from fmpy.fmi2 import fmi2LastSuccessfulTime, fmi2Terminated
     assert d.fmu.getBooleanStatus(fmi2Terminated)
     assert abs(d.fmu.getRealStatus(fmi2LastSuccessfulTime) - 3e-4) < 1e-6
+    # a status the unit cannot give is fmi2Discard, logged under logStatusDiscard (FMI 2.0,
+    # section 4.2.3): the other kinds, and the queries of asynchronous steps
+    c = ctypes.c_void_p(d.fmu.component)
+    out = (ctypes.c_double * 1)()
+    flag = (ctypes.c_int * 1)()
+    text = (ctypes.c_char_p * 1)()
+    assert d.raw("fmi2GetRealStatus")(c, ctypes.c_int(fmi2Terminated), out) == DISCARD
+    assert d.raw("fmi2GetBooleanStatus")(c, ctypes.c_int(fmi2LastSuccessfulTime), flag) == DISCARD
+    assert d.raw("fmi2GetStatus")(c, ctypes.c_int(0), flag) == DISCARD
+    assert d.raw("fmi2GetIntegerStatus")(c, ctypes.c_int(0), flag) == DISCARD
+    assert d.raw("fmi2GetStringStatus")(c, ctypes.c_int(1), text) == DISCARD
+    discards = [m for s, cat, m in d.messages if s == DISCARD and cat == "logStatusDiscard"]
+    assert sum("Status" in m for m in discards) >= 5, discards
     assert status_of(lambda: d.fmu.doStep(currentCommunicationPoint=4e-4, communicationStepSize=1e-4)) == ERROR
     d.close()
 

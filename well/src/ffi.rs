@@ -15,6 +15,9 @@ impl Slave for Instance {
     fn error(&self, func: &str, msg: String) -> Status {
         Instance::error(self, func, msg)
     }
+    fn unavailable(&self, func: &str, msg: String) -> Status {
+        Instance::unavailable(self, func, msg)
+    }
     fn warn(&self, _func: &str, _msg: String) {
         // the well reads no resources: an unusable resource location does not matter
     }

@@ -76,7 +76,12 @@ pub fn lookup(vr: u32) -> Option<&'static VarInfo> {
     VARS.iter().find(|v| v.vr == vr)
 }
 
-pub const LOG_CATEGORIES: &[&str] = &["logStatusError", "logStatusWarning", "logCalls"];
+pub const LOG_CATEGORIES: &[&str] = &[
+    "logStatusError",
+    "logStatusWarning",
+    "logStatusDiscard",
+    "logCalls",
+];
 
 /// Everything an FMU state holds: the whole instance but its name and logger.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -129,11 +134,23 @@ impl Instance {
 
     fn emit(&self, status: Status, category: &str, msg: &str) {
         // errors and warnings are always reported; the rest only when asked for
-        let wanted = matches!(status, Status::Error | Status::Warning | Status::Fatal)
-            || (self.logging_on && self.categories.iter().any(|c| c == category));
+        let wanted = matches!(
+            status,
+            Status::Error | Status::Warning | Status::Discard | Status::Fatal
+        ) || (self.logging_on && self.categories.iter().any(|c| c == category));
         if wanted {
             (self.log)(status, category, &format!("{}: {msg}", self.name));
         }
+    }
+
+    /// Log that a status cannot be given and return fmi2Discard (FMI 2.0, section 4.2.3).
+    pub fn unavailable(&self, func: &str, msg: impl AsRef<str>) -> Status {
+        self.emit(
+            Status::Discard,
+            "logStatusDiscard",
+            &format!("{func}: {}", msg.as_ref()),
+        );
+        Status::Discard
     }
 
     /// Log an error and return fmi2Error (the instance stays usable: a refused call changes
