@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
-"""Breakdown pressure against injection rate from single `hbsfrac run` outputs (for a rate
-study whose rates were run with different step factors, which one `hbsfrac study rate`
-command cannot do; docs/studies.md).
+"""Breakdown pressure against injection rate from single `hbsfrac run` outputs (docs/studies.md
+made it for the rate study run as single runs, each rate with its own step factor, before
+`hbsfrac study rate --step-factors` could; that command's own plot is the study's).
 
     target/venv/bin/python scripts/rate_figure.py OUT.png RUN_DIR [RUN_DIR ...]
 

@@ -85,7 +85,7 @@ fn small_sample_breaks_down_and_fractures_along_the_largest_stress() {
             assert!(hf.series.len() > 10);
             assert!(sim.monitor.records.iter().all(|r| r.time >= hf.t0));
         }
-        series_times_increase(&sim);
+        series_times_increase(sim);
         // the end rule follows the fracture grown from the hole, which lies within the
         // farthest crack's reach
         assert!(h.fracture_connected_extent_m <= h.fracture_extent_m);
