@@ -141,8 +141,8 @@ impl Default for ParallelBondParams {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RollingParams {
-    /// Effective modulus Ec of the linear contact (Pa): kn = 2*Ec (2D, unit thickness,
-    /// A = 2*rbar).
+    /// Effective modulus Ec of the linear contact (Pa): kn = Ec*A/L with A = 2*rmin (2D,
+    /// unit thickness) and L = r1 + r2, so kn = Ec for two equal disks.
     pub ec: f64,
     /// Normal-to-shear stiffness ratio kn/ks.
     pub kr: f64,

@@ -37,7 +37,16 @@ impl Default for RunOptions {
 /// What was measured on the prepared sample.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct SampleInfo {
+    /// Sh = A_h/(A_box - A_s) on the bonded sample in equilibrium at the installation stress,
+    /// where the composition is set to meet the request (docs/model.md).
     pub hydrate_saturation: f64,
+    /// Sh on the sample as the scene starts, brought to its stresses: A_h/(A_box - A_hole -
+    /// A_s) after the consolidation to (sigma_x, sigma_y) with the hole cut (hf), or to the
+    /// confining stress (biaxial); the bonded sample's for the Brazilian test, which is not
+    /// consolidated further. The soft contacts' overlaps shrink the box under the stresses
+    /// while the disks are counted whole, so this reads above `hydrate_saturation`, most at
+    /// low Sh (docs/model.md).
+    pub consolidated_saturation: f64,
     pub porosity: f64,
     pub mixture_porosity: f64,
     pub hydrate_share: f64,
@@ -224,7 +233,7 @@ pub fn due(sim: &Simulation, next: &mut f64, every: f64) -> Option<f64> {
 pub const HEALTH_INTERVAL: u64 = 500;
 
 /// Format tag of serialised snapshots (bumped whenever a serialised type changes).
-pub const SNAPSHOT_FORMAT: u32 = 11;
+pub const SNAPSHOT_FORMAT: u32 = 12;
 
 /// The binary encoding of snapshots and FMU states: bincode, fixed-width little-endian
 /// integers, every f64 bit for bit (infinities and NaN included), reading at most `limit`
@@ -406,9 +415,16 @@ impl Simulation {
                     &mut world,
                     &params,
                     info.hydrate_saturation,
+                    &mut prep,
                 )?)),
             };
             check_overlap(&world, &params)?;
+            let mut info = info;
+            info.consolidated_saturation = match params.scene {
+                SceneKind::Brazilian => info.hydrate_saturation,
+                SceneKind::Biaxial => sample::saturation(&world),
+                SceneKind::Hf => sample::saturation_with_hole(&world, params.hf.hole_radius),
+            };
             Ok((world, scene, info, prep))
         })?;
         world.failures.clear();
@@ -684,6 +700,8 @@ impl Simulation {
 fn info_of(s: &Sample, from_cache: bool) -> SampleInfo {
     SampleInfo {
         hydrate_saturation: s.hydrate_saturation,
+        // measured again once the scene has brought the sample to its stresses
+        consolidated_saturation: s.hydrate_saturation,
         porosity: s.porosity,
         mixture_porosity: s.mixture_porosity,
         hydrate_share: s.hydrate_share,

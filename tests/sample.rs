@@ -158,6 +158,47 @@ fn hole_and_consolidation() {
     assert!(w.unbalanced_force_ratio() < p.sample.ufr_tolerance);
 }
 
+/// The summary reports Sh both where the composition is set (the bonded sample at the
+/// installation stress) and on the sample the hf scene starts from, consolidated to its
+/// stresses with the hole cut: A_h/(A_box - A_hole - A_s), computed here from the particles
+/// and walls. The contacts' overlaps shrink the box under 1 and 2.5 MPa while the disks are
+/// counted whole, so the second is the larger.
+#[test]
+fn saturation_is_reported_on_the_consolidated_sample_too() {
+    let mut p = Params::default();
+    p.scene = SceneKind::Hf;
+    p.sample.hydrate_saturation = 0.3;
+    p.hf.width = 3e-3;
+    p.hf.height = 3e-3;
+    p.seed = 2;
+    let sim = Simulation::with_options(p.clone(), &RunOptions::default()).unwrap();
+    let w = &sim.world;
+    let (mut a_s, mut a_h) = (0.0, 0.0);
+    for (&r, &k) in w.p.radius.iter().zip(&w.p.kind) {
+        let a = std::f64::consts::PI * r * r;
+        match k {
+            hbsfrac::model::Kind::Sediment => a_s += a,
+            hbsfrac::model::Kind::Hydrate => a_h += a,
+        }
+    }
+    let area = (w.walls[1].pos - w.walls[0].pos) * (w.walls[3].pos - w.walls[2].pos);
+    let hole = std::f64::consts::PI * p.hf.hole_radius * p.hf.hole_radius;
+    let expected = a_h / (area - hole - a_s);
+    let info = &sim.summary().sample;
+    assert!(
+        (info.consolidated_saturation - expected).abs() < 1e-12,
+        "{} against {expected}",
+        info.consolidated_saturation
+    );
+    assert!((info.hydrate_saturation - 0.3).abs() <= 0.01);
+    assert!(
+        info.consolidated_saturation > info.hydrate_saturation,
+        "{} at the installation stress, {} consolidated",
+        info.hydrate_saturation,
+        info.consolidated_saturation
+    );
+}
+
 /// Drained biaxial shearing at 1 MPa confinement: the peak deviatoric stress rises with Sh.
 #[test]
 fn biaxial_peak_rises_with_saturation() {

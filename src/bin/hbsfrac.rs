@@ -631,8 +631,10 @@ fn print_table(s: &Summary) {
         s.particles, s.sample.sediment_particles, s.sample.hydrate_particles
     );
     println!(
-        "hydrate saturation    {:.4} (requested {})",
-        s.sample.hydrate_saturation, s.params.sample.hydrate_saturation
+        "hydrate saturation    {:.4} (requested {}; {:.4} under the scene's stresses)",
+        s.sample.hydrate_saturation,
+        s.params.sample.hydrate_saturation,
+        s.sample.consolidated_saturation
     );
     println!(
         "porosity              {:.4} (mixture {:.4})",

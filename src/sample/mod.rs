@@ -110,6 +110,13 @@ pub fn solid_areas(p: &Particles) -> (f64, f64) {
     a
 }
 
+/// Sh = A_h/(A_box - A_hole - A_s): [`saturation`] with the hole of radius `hole_radius`
+/// (the injection hole, cut empty) left out of the pore space.
+pub fn saturation_with_hole(w: &World, hole_radius: f64) -> f64 {
+    let (a_s, a_h) = solid_areas(&w.p);
+    a_h / (box_area(w) - PI * hole_radius * hole_radius - a_s)
+}
+
 /// Sh = A_h/(A_box - A_s).
 pub fn saturation(w: &World) -> f64 {
     let (a_s, a_h) = solid_areas(&w.p);

@@ -310,7 +310,7 @@ pub struct Hf {
 impl Hf {
     /// Build the fluid network on a consolidated sample with its hole already cut, and start
     /// the injection.
-    pub fn setup(w: &mut World, params: &Params, sh: f64) -> Result<Self> {
+    pub fn setup(w: &mut World, params: &Params, sh: f64, prep: &mut CrackMonitor) -> Result<Self> {
         let cfg = params.hf.clone();
         let centre = crate::sample::box_centre(w);
         for (k, s) in [cfg.sigma_x, cfg.sigma_x, cfg.sigma_y, cfg.sigma_y]
@@ -332,6 +332,9 @@ impl Hf {
         // imbalance moves it by about 20 nm (-26 kPa at most).
         w.bring_to_rest();
         w.refresh_contact_forces();
+        // a bond that fails at the positions the consolidation left is preparation damage
+        prep.record(w.time, &w.failures);
+        w.failures.clear();
         let rate_input = if cfg.rate_schedule.is_empty() {
             RateInput::Constant
         } else {
