@@ -21,19 +21,64 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         }
     }
     let tmp = path.with_extension(format!("tmp{}", std::process::id()));
-    let io = |e| Error::io(tmp.display().to_string(), e);
-    let mut f = std::fs::File::create(&tmp).map_err(io)?;
-    f.write_all(bytes).map_err(io)?;
-    f.sync_all().map_err(io)?;
-    drop(f);
-    std::fs::rename(&tmp, path).map_err(|e| Error::io(path.display().to_string(), e))
+    let written = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()
+    })();
+    if let Err(e) = written {
+        // no partial temporary file is left behind (a full disk stays no fuller)
+        let _ = std::fs::remove_file(&tmp);
+        return Err(Error::io(tmp.display().to_string(), e));
+    }
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        Error::io(path.display().to_string(), e)
+    })
 }
 
-/// Write summary.json, cracks.csv and curve.csv into `dir` (created if needed).
+/// Draw a PNG with `draw` so that `path` is never left half written: into a temporary name
+/// in the same folder (ending in `.png`, which the drawing backend reads the format from),
+/// then renamed over `path`.
+pub fn write_png_atomic(path: &Path, draw: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = path.with_file_name(format!("{stem}.tmp{}.png", std::process::id()));
+    if let Err(e) = draw(&tmp) {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
+    }
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        Error::io(path.display().to_string(), e)
+    })
+}
+
+/// The check that `dir` can hold a run's outputs, made before the run rather than found at
+/// its end: the folder is created and a file written into it and removed.
+pub fn check_writable(dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir.display().to_string(), e))?;
+    let probe = dir.join(format!(".hbsfrac-write-test{}", std::process::id()));
+    std::fs::write(&probe, b"").map_err(|e| Error::io(dir.display().to_string(), e))?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
+}
+
+/// Write a run's outputs into `dir` (created if needed): cracks.csv and the scene's curve
+/// or time series, its plots and VTK files, and summary.json last, so that a run folder
+/// with a summary has all its files (a study run again skips the runs whose summary says
+/// they finished).
 pub fn write_outputs(dir: &Path, sim: &Simulation, summary: &Summary) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir.display().to_string(), e))?;
+    write_scene_outputs(dir, sim)?;
     let json = serde_json::to_string_pretty(summary).expect("summary serialises");
-    write(&dir.join("summary.json"), &(json + "\n"))?;
+    write(&dir.join("summary.json"), &(json + "\n"))
+}
+
+/// Everything of [`write_outputs`] but summary.json.
+fn write_scene_outputs(dir: &Path, sim: &Simulation) -> Result<()> {
     let mut s =
         String::from("time_s,x_m,y_m,length_m,orientation_deg,mode,contact_type,energy_j_per_m\n");
     for c in &sim.monitor.records {
@@ -117,9 +162,15 @@ pub fn write_outputs(dir: &Path, sim: &Simulation, summary: &Summary) -> Result<
             write(&dir.join("ae.csv"), &a)?;
             write(&dir.join("network.vtk"), &vtk_network(sim, h))?;
             write(&dir.join("particles.vtk"), &vtk_particles(sim))?;
-            crate::plot::pressure_ae(&dir.join("pressure_ae.png"), h)?;
-            crate::plot::crack_map(&dir.join("crack_map.png"), sim)?;
-            crate::plot::force_chains(&dir.join("force_chains.png"), sim, h)?;
+            write_png_atomic(&dir.join("pressure_ae.png"), |p| {
+                crate::plot::pressure_ae(p, h)
+            })?;
+            write_png_atomic(&dir.join("crack_map.png"), |p| {
+                crate::plot::crack_map(p, sim)
+            })?;
+            write_png_atomic(&dir.join("force_chains.png"), |p| {
+                crate::plot::force_chains(p, sim, h)
+            })?;
             write(&dir.join("force_chains.vtk"), &vtk_force_chains(sim))?;
             return write(&dir.join("cracks.vtk"), &vtk_cracks(sim));
         }
@@ -301,7 +352,9 @@ pub fn vtk_force_chains(sim: &Simulation) -> String {
 pub fn write_force_chains(dir: &Path, sim: &Simulation, tag: &str) -> Result<()> {
     if let crate::scenes::SceneState::Hf(h) = &sim.scene {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir.display().to_string(), e))?;
-        crate::plot::force_chains(&dir.join(format!("force_chains_{tag}.png")), sim, h)?;
+        write_png_atomic(&dir.join(format!("force_chains_{tag}.png")), |p| {
+            crate::plot::force_chains(p, sim, h)
+        })?;
         write(
             &dir.join(format!("force_chains_{tag}.vtk")),
             &vtk_force_chains(sim),
@@ -312,4 +365,62 @@ pub fn write_force_chains(dir: &Path, sim: &Simulation, tag: &str) -> Result<()>
         )?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dir(name: &str) -> std::path::PathBuf {
+        let d = std::env::temp_dir().join(format!("hbsfrac-io-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    fn names(d: &Path) -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    }
+
+    /// An atomic write replaces the file whole; a failed one leaves the old file and no
+    /// temporary file behind.
+    #[test]
+    fn atomic_writes_leave_whole_files_and_no_temporaries() {
+        let d = dir("atomic");
+        let f = d.join("a.json");
+        write_atomic(&f, b"one").unwrap();
+        write_atomic(&f, b"two").unwrap();
+        assert_eq!(std::fs::read(&f).unwrap(), b"two");
+        assert_eq!(names(&d), ["a.json"]);
+        // a drawing that fails part way leaves neither its temporary nor a target
+        let png = d.join("p.png");
+        let e = write_png_atomic(&png, |tmp| {
+            std::fs::write(tmp, b"half a picture").unwrap();
+            Err(Error::io(
+                tmp.display().to_string(),
+                std::io::Error::other("x"),
+            ))
+        });
+        assert!(e.is_err());
+        assert_eq!(names(&d), ["a.json"]);
+        // one that succeeds lands under its name
+        write_png_atomic(&png, |tmp| {
+            assert!(tmp.extension().is_some_and(|x| x == "png"));
+            std::fs::write(tmp, b"\x89PNG").map_err(|e| Error::io("tmp", e))
+        })
+        .unwrap();
+        assert_eq!(names(&d), ["a.json", "p.png"]);
+        // a folder that cannot be made is found at once, by name
+        let bad = Path::new("/proc/hbsfrac-no-such-folder");
+        let e = check_writable(bad).unwrap_err().to_string();
+        assert!(e.contains("/proc/hbsfrac-no-such-folder"), "{e}");
+        check_writable(&d).unwrap();
+        assert_eq!(names(&d), ["a.json", "p.png"]);
+        let _ = std::fs::remove_dir_all(&d);
+    }
 }

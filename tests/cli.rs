@@ -201,6 +201,15 @@ fn bad_input_is_refused_with_field_and_range() {
         all.extend_from_slice(args);
         refused(&all, needles);
     }
+    // an output folder that cannot be written is refused before the run, not at its end
+    refused(
+        &["run", "--out", "/proc/hbsfrac-no-such-folder"],
+        &["/proc/hbsfrac-no-such-folder"],
+    );
+    refused(
+        &["study", "rate", "--out", "/proc/hbsfrac-no-such-folder"],
+        &["/proc/hbsfrac-no-such-folder"],
+    );
     // a per-point factor the run's parameters do not allow is refused before any run
     refused(
         &[

@@ -256,6 +256,9 @@ impl Watch {
     ) -> Watch {
         let breakdown_drawn =
             matches!(&sim.scene, hbsfrac::scenes::SceneState::Hf(h) if h.breakdown);
+        // absolute, so that a checkpoint resumed from another folder writes where the run
+        // would have
+        let out = std::path::absolute(&out).unwrap_or(out);
         Watch {
             checkpoint,
             pictures,
@@ -767,6 +770,14 @@ fn cmd_run(mut a: RunArgs) -> Result<(), Error> {
         ));
     }
     pictures.sort_by(f64::total_cmp);
+    // where the outputs (and the checkpoints) go is checked before the run, not found
+    // unwritable at its end
+    hbsfrac::io::check_writable(&a.out)?;
+    if let Some((_, path)) = &checkpoint {
+        if let Some(d) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            hbsfrac::io::check_writable(d)?;
+        }
+    }
     // always watched: the hf state at breakdown is drawn in every run (the bar shows while
     // the sample is prepared)
     let bar = progress_bar(a.quiet, &p);
@@ -926,8 +937,7 @@ fn cmd_calibrate(a: CalArgs) -> Result<(), Error> {
         ));
         rows.push((sh, st));
     }
-    std::fs::write(a.out.join("calibration.csv"), &csv)
-        .map_err(|e| Error::io("calibration.csv", e))?;
+    hbsfrac::io::write_atomic(&a.out.join("calibration.csv"), csv.as_bytes())?;
     // table of means and spreads, and the exponential fit sigma_t = a*exp(b*Sh)
     let paper = [(0.0, 0.59e6), (0.2, 0.80e6), (0.4, 1.17e6), (0.6, 1.71e6)];
     let mut md = String::from("| Sh | mean sigma_t (MPa) | std (MPa) | seeds | paper (MPa) | error |\n|---|---|---|---|---|---|\n");
@@ -968,8 +978,7 @@ fn cmd_calibrate(a: CalArgs) -> Result<(), Error> {
         ));
     }
     md.push_str(&failed.markdown());
-    std::fs::write(a.out.join("calibration.md"), &md)
-        .map_err(|e| Error::io("calibration.md", e))?;
+    hbsfrac::io::write_atomic(&a.out.join("calibration.md"), md.as_bytes())?;
     println!("{md}");
     failed.result()
 }
@@ -1224,7 +1233,6 @@ fn cmd_study(a: StudyArgs) -> Result<(), Error> {
             "empty in a study: each point injects at its own constant rate",
         ));
     }
-    std::fs::create_dir_all(&a.out).map_err(|e| Error::io(a.out.display().to_string(), e))?;
     if !(a.rate_scale.is_finite() && a.rate_scale > 0.0 && a.rate_scale <= 1e6) {
         return Err(Error::param(
             "--rate-scale",
@@ -1252,6 +1260,8 @@ fn cmd_study(a: StudyArgs) -> Result<(), Error> {
     for p in &runs {
         p.validate()?;
     }
+    // the folder made (and found writable) once the command is known to be good
+    hbsfrac::io::check_writable(&a.out)?;
     let named: Vec<(String, Params)> = runs
         .into_iter()
         .map(|p| {
@@ -1300,7 +1310,7 @@ fn cmd_study(a: StudyArgs) -> Result<(), Error> {
         csv.push_str(&r.csv());
         csv.push('\n');
     }
-    std::fs::write(a.out.join("study.csv"), &csv).map_err(|e| Error::io("study.csv", e))?;
+    hbsfrac::io::write_atomic(&a.out.join("study.csv"), csv.as_bytes())?;
     // fits over the runs that broke down
     let broke: Vec<&Row> = rows.iter().filter(|r| r.breakdown).collect();
     let sigma_t = |sh: f64| a.sigma_t_a * (a.sigma_t_b * sh).exp();
@@ -1430,10 +1440,12 @@ fn cmd_study(a: StudyArgs) -> Result<(), Error> {
         None
     };
     md.push_str(&failed.markdown());
-    std::fs::write(a.out.join("study.md"), &md).map_err(|e| Error::io("study.md", e))?;
+    hbsfrac::io::write_atomic(&a.out.join("study.md"), md.as_bytes())?;
     println!("{md}");
     if !rows.is_empty() {
-        hbsfrac::plot::study(&a.out.join("study.png"), label, &plot_pts, fit)?;
+        hbsfrac::io::write_png_atomic(&a.out.join("study.png"), |p| {
+            hbsfrac::plot::study(p, label, &plot_pts, fit)
+        })?;
     }
     failed.result()
 }

@@ -3,7 +3,10 @@
 //! The cache lives in `$HBSFRAC_CACHE_DIR`, else `$XDG_CACHE_HOME/hbsfrac`, else
 //! `$HOME/.cache/hbsfrac`; set `HBSFRAC_CACHE_DIR=off` to disable it. Files are written to a
 //! temporary name and renamed, so a reader never sees a partial file; a file whose stored key
-//! differs from the requested one (a hash collision, or another build) is ignored.
+//! differs from the requested one (a hash collision, another package version or sample
+//! format) is ignored. The key holds `SAMPLE_FORMAT`, not the sources' hash: a change to the
+//! preparation must bump that format, and a build whose other code changed reads the same
+//! samples (a 10 mm sample takes minutes to prepare; the FMU ships one).
 
 use super::{Sample, SAMPLE_FORMAT};
 use crate::error::{Error, Result};
