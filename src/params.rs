@@ -587,11 +587,13 @@ pub struct Params {
 #[serde(rename_all = "lowercase")]
 pub enum Preset {
     /// The cheapest measured setting whose ensemble-mean breakdown pressure stays within 5 %
-    /// of the reference's at Sh = 0 and 0.55 (its pressurisation up to 1.5x slower).
+    /// of the reference's at Sh = 0 and 0.55 and whose runs give no warning (its
+    /// pressurisation up to 1.5x slower).
     Fast,
     /// The default: the cheapest measured setting whose every ensemble error (breakdown
-    /// pressure, cracks, pressure curve) stays inside the reference's seed spread
-    /// (docs/accuracy.md). `default` is accepted for it (the name of earlier versions).
+    /// pressure, cracks, pressure curve) stays inside the reference's seed spread; at
+    /// Sh = 0.55 its curve error sits on that spread (0.090 against 0.090;
+    /// docs/accuracy.md). `default` is accepted for it (the name of earlier versions).
     #[default]
     #[serde(alias = "default")]
     Balanced,
