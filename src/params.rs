@@ -218,7 +218,9 @@ impl Default for SizeDistribution {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SampleParams {
-    /// Hydrate saturation Sh = A_h / (A_box - A_s), measured on the bonded sample.
+    /// Hydrate saturation Sh = A_h / (A_box - A_s), met on the bonded sample at the
+    /// installation stress (or, in the hf scene with `hf.saturation_stage = consolidated`, on
+    /// the sample consolidated to its in-situ stresses).
     pub hydrate_saturation: f64,
     pub sediment: SizeDistribution,
     /// Radius of the hydrate disks (m).
@@ -241,6 +243,17 @@ pub struct SampleParams {
     pub saturation_tolerance: f64,
     /// Cap on the cycles of one preparation stage.
     pub max_stage_steps: u64,
+}
+
+/// Where the requested hydrate saturation is met (`hf.saturation_stage`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum SaturationStage {
+    /// On the bonded sample at the installation stress.
+    #[default]
+    Installation,
+    /// On the sample consolidated to the scene's in-situ stresses (hf).
+    Consolidated,
 }
 
 impl Default for SampleParams {
@@ -483,6 +496,13 @@ pub struct HfParams {
     pub height: f64,
     /// Radius of the central injection hole (m).
     pub hole_radius: f64,
+    /// Where the requested Sh (`sample.hydrate_saturation`) is met. `installation` (the
+    /// default): on the bonded sample at the installation stress. `consolidated`: on the
+    /// sample consolidated to (sigma_x, sigma_y) with the hole cut, A_h/(A_box - A_hole -
+    /// A_s), as SPEC section 1 counts it; the whole preparation is repeated with a corrected
+    /// composition until it meets the request within 2.5 x `sample.saturation_tolerance`
+    /// (docs/model.md, "Where Sh is met").
+    pub saturation_stage: SaturationStage,
     /// In-situ stress on the walls normal to x (Pa).
     pub sigma_x: f64,
     /// In-situ stress on the walls normal to y (Pa).
@@ -541,6 +561,7 @@ impl Default for HfParams {
             width: 1.0e-2,
             height: 1.0e-2,
             hole_radius: 3.0e-4,
+            saturation_stage: SaturationStage::Installation,
             sigma_x: 1.0e6,
             sigma_y: 2.5e6,
             injection_rate: 5e-7,
@@ -949,6 +970,7 @@ impl Params {
                 "must be an integer in [1000, 1e8]",
             ));
         }
+
         let d = &s.sediment;
         let c = Check {
             prefix: "sample.sediment",

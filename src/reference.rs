@@ -112,6 +112,7 @@ fn allowed(base: &Value, path: &str, ty: &str) -> String {
         "Preset" => "\"fast\", \"balanced\", \"accurate\" or \"reference\"".into(),
         "FarBoundary" => "\"drained\" or \"no-flow\"".into(),
         "FluidMethod" => "\"implicit\" or \"explicit\"".into(),
+        "SaturationStage" => "\"installation\" or \"consolidated\"".into(),
         "u64" if path == "seed" => "any integer from 0".into(),
         "Vec<(f64, f64)>" => {
             // the range of each element, from a one-point list out of it
@@ -331,6 +332,7 @@ mod tests {
         check::<Preset>("Preset");
         check::<FarBoundary>("FarBoundary");
         check::<FluidMethod>("FluidMethod");
+        check::<crate::params::SaturationStage>("SaturationStage");
     }
 
     /// docs/parameters.md is the reference the code writes (`hbsfrac params`).

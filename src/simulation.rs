@@ -7,7 +7,7 @@ use crate::error::{Error, Result};
 use crate::fluid::FluidStats;
 use crate::math::Vec2;
 use crate::monitor::{CrackCounts, CrackMonitor};
-use crate::params::{Params, SceneKind};
+use crate::params::{Params, SaturationStage, SceneKind};
 use crate::sample::{self, cache, Sample};
 use crate::scenes::{hf::EndReason, Biaxial, Brazilian, Hf, SceneState};
 use serde::{Deserialize, Serialize};
@@ -357,29 +357,29 @@ impl Simulation {
                 SceneKind::Biaxial => (params.biaxial.width, params.biaxial.height),
                 SceneKind::Hf => (params.hf.width, params.hf.height),
             };
-            let bonded = || {
-                let key = cache::key(&params, "bonded", w, h, "");
-                let export = if params.scene == SceneKind::Hf {
+            // the bonded sample of `p` (its Sh met at the installation stress)
+            let bonded = |p: &Params| {
+                let key = cache::key(p, "bonded", w, h, "");
+                let export = if p.scene == SceneKind::Hf {
                     None
                 } else {
                     opts.export_sample.as_deref()
                 };
-                cache::cached(
-                    &params,
-                    &key,
-                    opts.use_cache,
-                    &opts.sample_dirs,
-                    export,
-                    || sample::prepare_bonded(&params, w, h),
-                )
+                cache::cached(p, &key, opts.use_cache, &opts.sample_dirs, export, || {
+                    sample::prepare_bonded(p, w, h)
+                })
             };
             let (s, from_cache) = if params.scene == SceneKind::Hf {
                 // the hole and the in-situ stresses are part of the prepared sample
                 let hp = &params.hf;
-                let extra = format!(
+                let mut extra = format!(
                     "hole {:e} sigma_x {:e} sigma_y {:e}",
                     hp.hole_radius, hp.sigma_x, hp.sigma_y
                 );
+                let consolidated = hp.saturation_stage == SaturationStage::Consolidated;
+                if consolidated {
+                    extra.push_str(" saturation consolidated");
+                }
                 let key = cache::key(&params, "hf", w, h, &extra);
                 cache::cached(
                     &params,
@@ -388,13 +388,17 @@ impl Simulation {
                     &opts.sample_dirs,
                     opts.export_sample.as_deref(),
                     || {
-                        let (mut s, _) = bonded()?;
-                        sample::cut_hole_and_consolidate(&mut s, &params)?;
-                        Ok(s)
+                        if consolidated {
+                            consolidated_to_request(&params, bonded)
+                        } else {
+                            let (mut s, _) = bonded(&params)?;
+                            sample::cut_hole_and_consolidate(&mut s, &params)?;
+                            Ok(s)
+                        }
                     },
                 )?
             } else {
-                bonded()?
+                bonded(&params)?
             };
             let info = info_of(&s, from_cache);
             let Sample {
@@ -695,6 +699,41 @@ impl Simulation {
         }
         s
     }
+}
+
+/// The hf sample whose Sh, counted on it consolidated to (sigma_x, sigma_y) with the hole
+/// cut, meets the request within 2.5 x `sample.saturation_tolerance`
+/// (`hf.saturation_stage = consolidated`): the bonded sample is made for a composition aimed
+/// below the request by what the last consolidation added, and the hole cut and the
+/// consolidation repeated, up to six times.
+fn consolidated_to_request(
+    params: &Params,
+    bonded: impl Fn(&Params) -> Result<(Sample, bool)>,
+) -> Result<Sample> {
+    let target = params.sample.hydrate_saturation;
+    let tol = 2.5 * params.sample.saturation_tolerance;
+    let mut aim = target;
+    let mut tried = Vec::new();
+    for _ in 0..6 {
+        let mut p = params.clone();
+        p.sample.hydrate_saturation = aim;
+        let (mut s, _) = bonded(&p)?;
+        sample::cut_hole_and_consolidate(&mut s, params)?;
+        let sh = sample::saturation_with_hole(&s.world, params.hf.hole_radius);
+        tried.push((aim, sh));
+        if target == 0.0 || (sh - target).abs() <= tol {
+            return Ok(s);
+        }
+        // the consolidation adds about as much at a nearby composition
+        aim = (aim - (sh - target)).clamp(0.0, crate::params::SH_MAX);
+    }
+    Err(Error::Saturation {
+        requested: target,
+        reason: format!(
+            "hf.saturation_stage = consolidated: the consolidated sample did not meet it within \
+             {tol} (composition Sh -> consolidated Sh: {tried:?})"
+        ),
+    })
 }
 
 fn info_of(s: &Sample, from_cache: bool) -> SampleInfo {

@@ -199,6 +199,48 @@ fn saturation_is_reported_on_the_consolidated_sample_too() {
     );
 }
 
+/// With `hf.saturation_stage = consolidated` the requested Sh is met where SPEC section 1
+/// counts it, on the sample consolidated to its stresses with the hole cut (within 2.5 x
+/// the saturation tolerance), by a composition below the request.
+#[test]
+fn saturation_can_be_met_on_the_consolidated_sample() {
+    let mut p = Params::default();
+    p.scene = SceneKind::Hf;
+    p.sample.hydrate_saturation = 0.3;
+    p.hf.width = 3e-3;
+    p.hf.height = 3e-3;
+    p.seed = 2;
+    p.hf.saturation_stage = hbsfrac::params::SaturationStage::Consolidated;
+    let sim = Simulation::with_options(
+        p.clone(),
+        &RunOptions {
+            use_cache: false,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let info = &sim.summary().sample;
+    eprintln!(
+        "composition {} consolidated {}",
+        info.hydrate_saturation, info.consolidated_saturation
+    );
+    assert!(
+        (info.consolidated_saturation - 0.3).abs() <= 2.5 * p.sample.saturation_tolerance,
+        "{}",
+        info.consolidated_saturation
+    );
+    assert!(info.hydrate_saturation < 0.3 - 0.02);
+    // refused outside its values, by name
+    let bad = serde_json::json!({"hf": {"saturation_stage": "both"}});
+    let e = serde_json::from_value::<Params>(bad)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("installation") && e.contains("consolidated"),
+        "{e}"
+    );
+}
+
 /// Drained biaxial shearing at 1 MPa confinement: the peak deviatoric stress rises with Sh.
 #[test]
 fn biaxial_peak_rises_with_saturation() {
