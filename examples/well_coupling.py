@@ -9,7 +9,8 @@ pressure. Each communication step, Gauss-Seidel, well first:
   2. the well steps with the bottom-hole pressure of the step's start held, and reports the
      volume it delivered into the formation over the step;
   3. the DEM steps with that volume as its rate (per metre of thickness: / formation_thickness),
-     so the two units exchange exactly the same fluid volume;
+     so the two units exchange the same fluid volume (to the DEM's cycle grid, a few parts
+     in a million: docs/coupling.md);
   4. if the bottom-hole pressure jumped by more than --tol over the step, both units are
      restored (fmi2SetFMUstate) and the step is retried at half the size; a step whose jump is
      well under the tolerance lets the next one grow (to --max-step).

@@ -10,6 +10,7 @@ import fmpy
 import pytest
 from fmpy.validation import validate_fmu
 
+from conftest import SMALL_CLI, run_cli
 from fmu_helpers import ERROR, OK, Driver, status_of
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -137,12 +138,20 @@ def test_coupled_run_conserves_volume_and_balances_pressure(coupled):
     assert last["well_stored"] > 0 and last["delivered"] > 0.5 * last["pumped"]
 
 
-def test_coupled_run_shows_breakdown_at_the_bottom_hole(coupled):
+def test_coupled_run_shows_breakdown_at_the_bottom_hole(coupled, tmp_path):
     records, summary = coupled
     assert summary["breakdown"] and summary["cracks"] > 0
     pb = summary["breakdown_pressure_pa"]
-    assert 5e5 < pb < 1e7
+    # the same sample under the constant rate the well delivers in the end (1e-4 m^3/s per
+    # metre; the example's DEM settings as CLI flags): the well's storage delays breakdown
+    # without changing its pressure much (docs/coupling.md)
+    alone = run_cli(SMALL_CLI + ["--rate", "1e-4", "--preset", "accurate", "--set", "fluid.kf_scale=0.01",
+                                 "--dt-safety", "0.5"], tmp_path / "alone")
+    assert alone["breakdown"]
+    assert abs(pb / alone["breakdown_pressure_pa"] - 1) < 0.03, (pb, alone["breakdown_pressure_pa"])
     p = [r["bottomhole_pressure"] for r in records]
+    t_peak = records[p.index(max(p))]["t"]
+    assert t_peak > alone["breakdown_time_s"], (t_peak, alone["breakdown_time_s"])
     # the communication points see the peak (within the accepted jump) and the drop after it
     assert max(p) > pb - 1e5
     assert p[-1] < 0.9 * max(p)
