@@ -4,6 +4,30 @@
 use hbsfrac::params::{Params, SceneKind};
 use hbsfrac::{RunOptions, Simulation};
 
+/// (sediment, hydrate) disk areas of `w`, summed here rather than by the library.
+fn disk_areas(w: &hbsfrac::engine::World) -> (f64, f64) {
+    let (mut a_s, mut a_h) = (0.0, 0.0);
+    for (&r, &k) in w.p.radius.iter().zip(&w.p.kind) {
+        let a = std::f64::consts::PI * r * r;
+        match k {
+            hbsfrac::model::Kind::Sediment => a_s += a,
+            hbsfrac::model::Kind::Hydrate => a_h += a,
+        }
+    }
+    (a_s, a_h)
+}
+
+/// The hf scene on a 3 mm sample at Sh = 0.3, seed 2.
+fn small_hf() -> Params {
+    let mut p = Params::default();
+    p.scene = SceneKind::Hf;
+    p.sample.hydrate_saturation = 0.3;
+    p.hf.width = 3e-3;
+    p.hf.height = 3e-3;
+    p.seed = 2;
+    p
+}
+
 /// The Sh measured on the bonded sample meets the request within 0.01; porosity is an outcome
 /// and reported (it rises with Sh because hydrate fills the skeleton's pores).
 #[test]
@@ -18,14 +42,7 @@ fn measured_saturation_meets_request() {
         // function: hydrate disk area over the pore space of the box (its area less the
         // sediment disks')
         let w = &s.world;
-        let (mut a_sed, mut a_hyd) = (0.0, 0.0);
-        for (&r, &k) in w.p.radius.iter().zip(&w.p.kind) {
-            let a = std::f64::consts::PI * r * r;
-            match k {
-                hbsfrac::model::Kind::Sediment => a_sed += a,
-                hbsfrac::model::Kind::Hydrate => a_hyd += a,
-            }
-        }
+        let (a_sed, a_hyd) = disk_areas(w);
         let (x, y): (Vec<_>, Vec<_>) = w
             .walls
             .iter()
@@ -165,22 +182,10 @@ fn hole_and_consolidation() {
 /// counted whole, so the second is the larger.
 #[test]
 fn saturation_is_reported_on_the_consolidated_sample_too() {
-    let mut p = Params::default();
-    p.scene = SceneKind::Hf;
-    p.sample.hydrate_saturation = 0.3;
-    p.hf.width = 3e-3;
-    p.hf.height = 3e-3;
-    p.seed = 2;
+    let p = small_hf();
     let sim = Simulation::with_options(p.clone(), &RunOptions::default()).unwrap();
     let w = &sim.world;
-    let (mut a_s, mut a_h) = (0.0, 0.0);
-    for (&r, &k) in w.p.radius.iter().zip(&w.p.kind) {
-        let a = std::f64::consts::PI * r * r;
-        match k {
-            hbsfrac::model::Kind::Sediment => a_s += a,
-            hbsfrac::model::Kind::Hydrate => a_h += a,
-        }
-    }
+    let (a_s, a_h) = disk_areas(w);
     let area = (w.walls[1].pos - w.walls[0].pos) * (w.walls[3].pos - w.walls[2].pos);
     let hole = std::f64::consts::PI * p.hf.hole_radius * p.hf.hole_radius;
     let expected = a_h / (area - hole - a_s);
@@ -204,12 +209,7 @@ fn saturation_is_reported_on_the_consolidated_sample_too() {
 /// the saturation tolerance), by a composition below the request.
 #[test]
 fn saturation_can_be_met_on_the_consolidated_sample() {
-    let mut p = Params::default();
-    p.scene = SceneKind::Hf;
-    p.sample.hydrate_saturation = 0.3;
-    p.hf.width = 3e-3;
-    p.hf.height = 3e-3;
-    p.seed = 2;
+    let mut p = small_hf();
     p.hf.saturation_stage = hbsfrac::params::SaturationStage::Consolidated;
     let sim = Simulation::with_options(
         p.clone(),
