@@ -12,7 +12,7 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="hbsfrac"
-  guid="{c4ee60e8-30aa-45b9-add2-bda4b26b226f}"
+  guid="{bd800019-a49e-46af-aec6-93863f81dc5f}"
   description="2D bonded-disk DEM of hydraulic fracturing in hydrate-bearing sediments (Liang et al., Energies 2023, 16, 7502): bonded disks, Cundall pore-network flow, servo walls, central injection hole"
   copyright="hbsfrac developers"
   version="0.1.0"
@@ -301,6 +301,11 @@
     <ScalarVariable name="density_scaling_step_factor" valueReference="123" causality="parameter" variability="fixed"
       description="Density scaling's step as a multiple of the preset's: every grain's inertia raised so that the step is this factor longer (a knob for slow, quasi-static injections such as the paper's rate, docs/accuracy.md; 1: the preset's step). Above 1 only with density scaling (not with the reference preset)">
       <Real unit="1" min="1" max="100" start="1"/>
+    </ScalarVariable>
+    <!-- 47 -->
+    <ScalarVariable name="saturation_consolidated" valueReference="124" causality="parameter" variability="fixed"
+      description="Where hydrate_saturation is met: false (the default) on the bonded sample at the installation stress; true on the sample consolidated to sigma_x, sigma_y with the hole cut, as SPEC section 1 counts it (the preparation repeated until within 0.01; docs/model.md, 'Where Sh is met')">
+      <Boolean start="false"/>
     </ScalarVariable>
   </ModelVariables>
 

@@ -10,7 +10,7 @@
 //! the internal step grid never depends on the master's communication points.
 
 use super::model::{self, Causality, Kind, Var, VarInfo, VARS};
-use crate::params::{num, FarBoundary, Params, Preset, SceneKind};
+use crate::params::{num, FarBoundary, Params, Preset, SaturationStage, SceneKind};
 use crate::scenes::hf::RateInput;
 use crate::scenes::{Hf, SceneState};
 use crate::simulation::{RunOptions, Simulation, Snapshot, SNAPSHOT_FORMAT};
@@ -605,7 +605,8 @@ impl Instance {
             | Var::Seed
             | Var::Threads
             | Var::Preset
-            | Var::DrainedBoundary => self.core.values[var(v)],
+            | Var::DrainedBoundary
+            | Var::SaturationConsolidated => self.core.values[var(v)],
         }
     }
 
@@ -1197,6 +1198,13 @@ fn apply(p: &mut Params, v: Var, x: f64) {
                 FarBoundary::NoFlow
             }
         }
+        Var::SaturationConsolidated => {
+            p.hf.saturation_stage = if x != 0.0 {
+                SaturationStage::Consolidated
+            } else {
+                SaturationStage::Installation
+            }
+        }
         Var::InjectionPressure
         | Var::BreakdownPressure
         | Var::InjectedVolume
@@ -1234,6 +1242,27 @@ mod tests {
             i.params(),
             p,
             "the XML start values must be the CLI defaults"
+        );
+    }
+
+    /// `saturation_consolidated` sets where the scene meets its Sh (`hf.saturation_stage`).
+    #[test]
+    fn the_saturation_stage_reaches_the_scene() {
+        let mut i = Instance::new("t", None, Box::new(|_, _, _| {}), false);
+        assert_eq!(
+            i.params().hf.saturation_stage,
+            SaturationStage::Installation
+        );
+        let vr = VARS[var(Var::SaturationConsolidated)].vr;
+        assert_eq!(i.set("s", Kind::Boolean, &[vr], &[1.0]), Status::Ok);
+        assert_eq!(
+            i.params().hf.saturation_stage,
+            SaturationStage::Consolidated
+        );
+        assert_eq!(i.set("s", Kind::Boolean, &[vr], &[0.0]), Status::Ok);
+        assert_eq!(
+            i.params().hf.saturation_stage,
+            SaturationStage::Installation
         );
     }
 
