@@ -1,7 +1,7 @@
 //! The paper's three parameter studies (SPEC section 4): the runs, one row per run, and the
 //! fits of the breakdown pressure.
 
-use crate::params::Params;
+use crate::params::{Params, SaturationStage};
 use crate::simulation::Summary;
 use serde::Serialize;
 
@@ -120,6 +120,9 @@ impl Study {
 #[derive(Clone, Debug, Serialize)]
 pub struct Row {
     pub hydrate_saturation: f64,
+    /// The Sh measured where the request is met (`hf.saturation_stage`): on the bonded
+    /// sample at the installation stress by default, on the consolidated one otherwise. The
+    /// fits and the Kirsch column take it.
     pub measured_saturation: f64,
     pub sigma_x_pa: f64,
     pub sigma_y_pa: f64,
@@ -146,6 +149,9 @@ pub struct Row {
     pub cycles_to_peak: u64,
     /// The run's warnings (summary.json has their text).
     pub warnings: usize,
+    /// Sh on the sample consolidated to its stresses with the hole cut, as SPEC section 1
+    /// counts it (`sample.consolidated_saturation` of the summary).
+    pub consolidated_saturation: f64,
 }
 
 impl Row {
@@ -154,7 +160,10 @@ impl Row {
         let c = &s.cracks;
         Row {
             hydrate_saturation: s.params.sample.hydrate_saturation,
-            measured_saturation: s.sample.hydrate_saturation,
+            measured_saturation: match s.params.hf.saturation_stage {
+                SaturationStage::Installation => s.sample.hydrate_saturation,
+                SaturationStage::Consolidated => s.sample.consolidated_saturation,
+            },
             sigma_x_pa: s.params.hf.sigma_x,
             sigma_y_pa: s.params.hf.sigma_y,
             injection_rate_m3s: s.params.hf.injection_rate,
@@ -181,16 +190,17 @@ impl Row {
             wall_time_s: s.wall_time_s,
             cycles_to_peak: h.cycles_to_peak,
             warnings: s.warnings.len(),
+            consolidated_saturation: s.sample.consolidated_saturation,
         }
     }
 
-    pub const HEADER: &'static str = "hydrate_saturation,measured_saturation,sigma_x_pa,sigma_y_pa,injection_rate_m3s,seed,breakdown,breakdown_pressure_pa,breakdown_time_s,peak_pressure_pa,cracks_total,cracks_tensile,cracks_shear,cracks_ss,cracks_sh,cracks_hh,fracture_extent_m,fracture_connected_extent_m,fracture_orientation_deg,fracture_connected_orientation_deg,end_reason,steps,wall_time_s,cycles_to_peak,warnings";
+    pub const HEADER: &'static str = "hydrate_saturation,measured_saturation,sigma_x_pa,sigma_y_pa,injection_rate_m3s,seed,breakdown,breakdown_pressure_pa,breakdown_time_s,peak_pressure_pa,cracks_total,cracks_tensile,cracks_shear,cracks_ss,cracks_sh,cracks_hh,fracture_extent_m,fracture_connected_extent_m,fracture_orientation_deg,fracture_connected_orientation_deg,end_reason,steps,wall_time_s,cycles_to_peak,warnings,consolidated_saturation";
 
     pub fn csv(&self) -> String {
         let o = |v: Option<f64>| v.map(|x| format!("{x:e}")).unwrap_or_default();
         let deg = |v: Option<f64>| v.map(|a| format!("{a:.2}")).unwrap_or_default();
         format!(
-            "{},{},{:e},{:e},{:e},{},{},{},{},{:e},{},{},{},{},{},{},{:e},{:e},{},{},{},{},{:.3},{},{}",
+            "{},{},{:e},{:e},{:e},{},{},{},{},{:e},{},{},{},{},{},{},{:e},{:e},{},{},{},{},{:.3},{},{},{}",
             self.hydrate_saturation,
             self.measured_saturation,
             self.sigma_x_pa,
@@ -215,7 +225,8 @@ impl Row {
             self.steps,
             self.wall_time_s,
             self.cycles_to_peak,
-            self.warnings
+            self.warnings,
+            self.consolidated_saturation
         )
     }
 }

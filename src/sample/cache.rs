@@ -126,8 +126,18 @@ pub fn cached(
                 what: e.to_string(),
             })?;
             if let Some(p) = &path {
-                // a cache that cannot be written is not an error: the run goes on without it
-                let _ = crate::io::write_atomic(p, &bytes);
+                // a cache that cannot be written is not an error: the run goes on without it,
+                // said once a process on stderr (every later run prepares its sample again)
+                if let Err(e) = crate::io::write_atomic(p, &bytes) {
+                    static WARNED: std::sync::Once = std::sync::Once::new();
+                    WARNED.call_once(|| {
+                        eprintln!(
+                            "warning: the sample cache cannot be written ({e}); samples are \
+                             prepared again each run (set HBSFRAC_CACHE_DIR to a writable \
+                             folder, or to `off`)"
+                        )
+                    });
+                }
             }
             let back: Stored = serde_json::from_slice(&bytes).map_err(|e| Error::Data {
                 path: key.to_string(),

@@ -570,6 +570,8 @@ pub fn decode(b: &[u8]) -> Result<Saved, String> {
         1 => Phase::Initialization,
         2 => Phase::StepComplete,
         3 => Phase::Terminated,
+        // a state taken after an internal failure reads back as it was written
+        4 => Phase::Error,
         x => return Err(format!("the serialized state has an invalid phase {x}")),
     };
     let mut f = [0.0; FIELDS];
@@ -653,6 +655,12 @@ mod tests {
         bad[10] ^= 1;
         assert!(decode(&bad).is_err());
         assert!(decode(&bytes[..40]).is_err());
+        // every phase a state can be taken in reads back, the Error phase too
+        i.fail("test", "a failure");
+        let k = i.get_state("g", None).unwrap();
+        let back = decode(&i.serialize("s", k).unwrap()).unwrap();
+        assert_eq!(back.phase, Phase::Error);
+        assert_eq!(back, i.cur);
     }
 
     #[test]
