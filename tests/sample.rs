@@ -280,3 +280,37 @@ fn biaxial_peak_rises_with_saturation() {
         "peaks {peaks:?}"
     );
 }
+
+/// Two runs of one process that ask for the same sample at once prepare it once: the second
+/// waits for the first and reads it from the cache.
+#[test]
+fn one_sample_is_prepared_once_when_asked_for_twice_at_once() {
+    use hbsfrac::sample::cache;
+    let Some(dir) = cache::cache_dir() else {
+        return; // the cache is off here: nothing to share
+    };
+    let mut p = Params::default();
+    p.sample.hydrate_saturation = 0.0;
+    p.seed = 9_876_543_210; // a sample no other test makes
+    let key = cache::key(&p, "bonded", 2.5e-3, 2.5e-3, "a test of the lock");
+    let file = dir.join(cache::file_name(&key));
+    let _ = std::fs::remove_file(&file);
+    let made = std::sync::atomic::AtomicUsize::new(0);
+    let run = || {
+        cache::cached(&p, &key, true, &[], None, || {
+            made.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+            hbsfrac::sample::prepare_bonded(&p, 2.5e-3, 2.5e-3)
+        })
+        .unwrap()
+    };
+    let (a, b) = std::thread::scope(|s| {
+        let a = s.spawn(run);
+        let b = s.spawn(run);
+        (a.join().unwrap(), b.join().unwrap())
+    });
+    let _ = std::fs::remove_file(&file);
+    assert_eq!(made.load(std::sync::atomic::Ordering::SeqCst), 1);
+    // one made it, the other read it, and both hold the same sample
+    assert!(a.1 != b.1);
+    assert_eq!(a.0.world.state_hash(), b.0.world.state_hash());
+}

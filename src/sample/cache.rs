@@ -59,6 +59,18 @@ pub fn cache_dir() -> Option<PathBuf> {
         .map(|h| PathBuf::from(h).join(".cache").join("hbsfrac"))
 }
 
+/// The lock of the sample file `name` while this process reads or prepares it.
+fn preparing(name: &str) -> std::sync::Arc<std::sync::Mutex<()>> {
+    use std::collections::HashMap;
+    use std::sync::{Arc, Mutex, OnceLock};
+    static LOCKS: OnceLock<Mutex<HashMap<String, Arc<Mutex<()>>>>> = OnceLock::new();
+    let mut m = LOCKS
+        .get_or_init(Default::default)
+        .lock()
+        .unwrap_or_else(|e| e.into_inner());
+    m.entry(name.to_string()).or_default().clone()
+}
+
 /// The key string of a sample preparation stage.
 pub fn key(params: &Params, stage: &str, width: f64, height: f64, extra: &str) -> String {
     let k = Key {
@@ -108,6 +120,13 @@ pub fn cached(
     let dir = if use_cache { cache_dir() } else { None };
     let name = file_name(key);
     let path = dir.as_ref().map(|d| d.join(&name));
+    // one preparation of a sample at a time in this process: a second run asking for the
+    // same sample meanwhile (the runs of one seed in a study) waits and reads it from the
+    // cache instead of preparing it again
+    let slot = path.as_ref().map(|_| preparing(&name));
+    let _held = slot
+        .as_ref()
+        .map(|m| m.lock().unwrap_or_else(|e| e.into_inner()));
     let found = path
         .iter()
         .cloned()
