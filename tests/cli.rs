@@ -838,12 +838,15 @@ fn checkpoint_resume_is_bitwise_and_bad_checkpoints_are_refused() {
         assert!(straight.join("force_chains_breakdown.png").exists());
     }
 
+    // the interrupted run is given its --out relative to its own folder; the resume below
+    // runs from another one and still writes there (the checkpoint holds the absolute path)
     let cut = tmp("cut");
     let ck = cut.join("checkpoint.bin");
     let mut child = bin()
         .args(args)
         .args(["--checkpoint-every", "3e-4", "--out"])
-        .arg(&cut)
+        .arg(cut.file_name().unwrap())
+        .current_dir(cut.parent().unwrap())
         .env("HBSFRAC_CACHE_DIR", &cache)
         .spawn()
         .unwrap();
