@@ -26,13 +26,23 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         f.write_all(bytes)?;
         f.sync_all()
     })();
+    replace(
+        &tmp,
+        path,
+        written.map_err(|e| Error::io(tmp.display().to_string(), e)),
+    )
+}
+
+/// Rename the temporary file `tmp`, written with the outcome `written`, over `path`; on
+/// failure remove it, so that no partial temporary file is left behind (a full disk stays
+/// no fuller).
+fn replace(tmp: &Path, path: &Path, written: Result<()>) -> Result<()> {
     if let Err(e) = written {
-        // no partial temporary file is left behind (a full disk stays no fuller)
-        let _ = std::fs::remove_file(&tmp);
-        return Err(Error::io(tmp.display().to_string(), e));
+        let _ = std::fs::remove_file(tmp);
+        return Err(e);
     }
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
+    std::fs::rename(tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(tmp);
         Error::io(path.display().to_string(), e)
     })
 }
@@ -46,14 +56,8 @@ pub fn write_png_atomic(path: &Path, draw: impl FnOnce(&Path) -> Result<()>) -> 
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
     let tmp = path.with_file_name(format!("{stem}.tmp{}.png", std::process::id()));
-    if let Err(e) = draw(&tmp) {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(e);
-    }
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        Error::io(path.display().to_string(), e)
-    })
+    let drawn = draw(&tmp);
+    replace(&tmp, path, drawn)
 }
 
 /// The check that `dir` can hold a run's outputs, made before the run rather than found at

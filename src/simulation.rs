@@ -423,11 +423,14 @@ impl Simulation {
                 )?)),
             };
             check_overlap(&world, &params)?;
-            let mut info = info;
-            info.consolidated_saturation = match params.scene {
-                SceneKind::Brazilian => info.hydrate_saturation,
-                SceneKind::Biaxial => sample::saturation(&world),
-                SceneKind::Hf => sample::saturation_with_hole(&world, params.hf.hole_radius),
+            // measured again once the scene has brought the sample to its stresses
+            let info = SampleInfo {
+                consolidated_saturation: match params.scene {
+                    SceneKind::Brazilian => info.hydrate_saturation,
+                    SceneKind::Biaxial => sample::saturation(&world),
+                    SceneKind::Hf => sample::saturation_with_hole(&world, params.hf.hole_radius),
+                },
+                ..info
             };
             Ok((world, scene, info, prep))
         })?;
@@ -739,7 +742,7 @@ fn consolidated_to_request(
 fn info_of(s: &Sample, from_cache: bool) -> SampleInfo {
     SampleInfo {
         hydrate_saturation: s.hydrate_saturation,
-        // measured again once the scene has brought the sample to its stresses
+        // the bonded sample's until the scene has brought it to its stresses
         consolidated_saturation: s.hydrate_saturation,
         porosity: s.porosity,
         mixture_porosity: s.mixture_porosity,

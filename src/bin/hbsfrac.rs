@@ -844,6 +844,14 @@ fn finish(out: &std::path::Path, sim: &Simulation, s: &Summary, quiet: bool) -> 
     Ok(())
 }
 
+/// Refuse a `--scene` other than `kind` for a command that runs that scene only.
+fn only_scene(p: &ParamArgs, kind: SceneKind, allowed: &str) -> Result<(), Error> {
+    match &p.scene {
+        Some(s) if s.parse::<SceneKind>()? != kind => Err(Error::param("--scene", s, allowed)),
+        _ => Ok(()),
+    }
+}
+
 fn cmd_calibrate(a: CalArgs) -> Result<(), Error> {
     // the calibration sets the scene, Sh and the seed of each run; the other scenes' flags
     // would set nothing the Brazilian test uses
@@ -873,15 +881,11 @@ fn cmd_calibrate(a: CalArgs) -> Result<(), Error> {
             ),
         ));
     }
-    if let Some(s) = &p.scene {
-        if s.parse::<SceneKind>()? != SceneKind::Brazilian {
-            return Err(Error::param(
-                "--scene",
-                s,
-                "brazilian: the calibration is of the Brazilian test",
-            ));
-        }
-    }
+    only_scene(
+        p,
+        SceneKind::Brazilian,
+        "brazilian: the calibration is of the Brazilian test",
+    )?;
     if !(1..=1000).contains(&a.seeds) {
         return Err(Error::param("--seeds", a.seeds, "an integer in [1, 1000]"));
     }
@@ -1216,15 +1220,11 @@ fn cmd_study(a: StudyArgs) -> Result<(), Error> {
              and --first-seed; use `hbsfrac run` for other values",
         ));
     }
-    if let Some(s) = &a.p.scene {
-        if s.parse::<SceneKind>()? != SceneKind::Hf {
-            return Err(Error::param(
-                "--scene",
-                s,
-                "hf: the studies are of the hydraulic-fracturing scene",
-            ));
-        }
-    }
+    only_scene(
+        &a.p,
+        SceneKind::Hf,
+        "hf: the studies are of the hydraulic-fracturing scene",
+    )?;
     let base = resolve(&a.p)?;
     if !base.hf.rate_schedule.is_empty() {
         return Err(Error::param(

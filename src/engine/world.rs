@@ -861,7 +861,8 @@ impl World {
     /// Recompute the contact outputs (forces) at the current positions without advancing the
     /// state: a contact pass with a zero increment. The bonds' normal forces are of total
     /// form, so a bond at its strength at these positions fails here: its failure stays in
-    /// `failures` for the caller to record (the `hf` scene counts it as preparation damage).
+    /// `failures` for the caller to record (`CrackMonitor::take_failures`; the `hf` scene
+    /// counts it as preparation damage).
     pub fn refresh_contact_forces(&mut self) {
         self.prepare();
         self.contact_pass(0.0);

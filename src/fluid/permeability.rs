@@ -47,8 +47,7 @@ pub fn measure(params: &Params, size: f64, factors: &[f64]) -> Result<Vec<Permea
         &mut mon,
     )?;
     w.refresh_contact_forces();
-    mon.record(w.time, &w.failures);
-    w.failures.clear();
+    mon.take_failures(&mut w);
     let mut out = Vec::new();
     for &f in factors {
         let mut fp = params.fluid.clone();

@@ -107,7 +107,8 @@ impl CrackMonitor {
         self.take_failures(w);
     }
 
-    fn take_failures(&mut self, w: &mut crate::engine::World) {
+    /// Record the failures of `w`'s last contact pass (the next pass clears them).
+    pub fn take_failures(&mut self, w: &mut crate::engine::World) {
         if !w.failures.is_empty() {
             let clock = std::time::Instant::now();
             self.record(w.time, &w.failures);

@@ -119,8 +119,7 @@ pub fn saturation_with_hole(w: &World, hole_radius: f64) -> f64 {
 
 /// Sh = A_h/(A_box - A_s).
 pub fn saturation(w: &World) -> f64 {
-    let (a_s, a_h) = solid_areas(&w.p);
-    a_h / (box_area(w) - a_s)
+    saturation_with_hole(w, 0.0)
 }
 
 fn morton(x: u32, y: u32) -> u64 {

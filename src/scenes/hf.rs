@@ -333,8 +333,7 @@ impl Hf {
         w.bring_to_rest();
         w.refresh_contact_forces();
         // a bond that fails at the positions the consolidation left is preparation damage
-        prep.record(w.time, &w.failures);
-        w.failures.clear();
+        prep.take_failures(w);
         let rate_input = if cfg.rate_schedule.is_empty() {
             RateInput::Constant
         } else {
