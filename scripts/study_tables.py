@@ -8,17 +8,37 @@ Each DIR holds a study.csv (the rate study may be left out). Prints markdown: on
 deviation over the seeds of each point, over the runs that broke down for Pb), the fit
 Pb = a*exp(b*Sh) over the saturation study's runs, and the Kirsch-form least-squares fit
 Pb = A*sigma_t + B*sigma_1 + C*sigma_2 over the runs of all the studies that broke down,
-with sigma_t(Sh) the model's Brazilian fit 0.594 MPa * exp(1.700*Sh) (docs/calibration.md).
+with sigma_t(Sh) = a*exp(b*Sh) the model's Brazilian fit that the studies themselves used
+(the line "sigma_t(Sh) = ..." of each study.md, which `hbsfrac study` writes from its
+--sigma-t-a and --sigma-t-b; the studies given must agree on it). Sh is the saturation each
+run measured where its request is met (study.csv's measured_saturation; the request where an
+older study.csv lacks it), in the fits and in the tables' Kirsch column alike.
 """
 import csv
 import math
+import re
 import sys
 
-SIGMA_T = (0.594e6, 1.700)
+SIGMA_T = None  # (a in Pa, b), read from the studies' study.md
 
 
 def sigma_t(sh):
     return SIGMA_T[0] * math.exp(SIGMA_T[1] * sh)
+
+
+def read_sigma_t(d):
+    """The sigma_t(Sh) fit a study used, from its study.md."""
+    with open(f"{d}/study.md") as f:
+        text = f.read()
+    m = re.search(r"sigma_t\(Sh\) = ([0-9.eE+-]+) MPa \* exp\(([0-9.eE+-]+) \* Sh\)", text)
+    if not m:
+        sys.exit(f"{d}/study.md: no line 'sigma_t(Sh) = A MPa * exp(B * Sh)'")
+    return float(m.group(1)) * 1e6, float(m.group(2))
+
+
+def measured_sh(r):
+    m = r.get("measured_saturation")
+    return m if m is not None else r["hydrate_saturation"]
 
 
 def mean_sd(v):
@@ -80,7 +100,7 @@ def table(name, rows):
         ten = sum(r["cracks_tensile"] for r in g)
         sh, sx, sy, q = k
         s1, s2 = max(sx, sy), min(sx, sy)
-        kir = sigma_t(sh) - s1 + 3 * s2
+        kir = sigma_t(mean_sd([measured_sh(r) for r in g])[0]) - s1 + 3 * s2
         trend = axial_mean_deg([r["fracture_orientation_deg"] for r in g
                                 if r["fracture_orientation_deg"] is not None])
         # the fracture grown from the hole (study.csv of 2026-12-18 on; "-" before)
@@ -117,6 +137,11 @@ def solve3(a, b):
 
 
 def main(dirs):
+    global SIGMA_T
+    fits = [read_sigma_t(d) for d in dirs]
+    if any(f != fits[0] for f in fits):
+        sys.exit(f"the studies used different sigma_t(Sh) fits: {fits}")
+    SIGMA_T = fits[0]
     names = ["Saturation", "In-situ stress", "Injection rate"]
     studies = [read(d) for d in dirs]
     out = []
@@ -124,13 +149,7 @@ def main(dirs):
         out += table(n, rows) + [""]
     sat = [r for r in studies[0] if r["breakdown"]]
     # log-linear least squares for Pb = a*exp(b*Sh)
-    # the Sh measured where the request is met (study.csv's measured_saturation), as
-    # study.md fits it; the request where an older study.csv lacks it
-    def sh(r):
-        m = r.get("measured_saturation")
-        return m if m is not None else r["hydrate_saturation"]
-
-    xs = [sh(r) for r in sat]
+    xs = [measured_sh(r) for r in sat]
     ys = [math.log(r["breakdown_pressure_pa"]) for r in sat]
     n = len(xs)
     mx, my = sum(xs) / n, sum(ys) / n
@@ -139,7 +158,7 @@ def main(dirs):
     out.append(f"Saturation fit over its {n} runs that broke down: "
                f"Pb = {a / 1e6:.3f} MPa * exp({b:.3f} * Sh).")
     allb = [r for rows in studies for r in rows if r["breakdown"]]
-    X = [[sigma_t(sh(r)), max(r["sigma_x_pa"], r["sigma_y_pa"]),
+    X = [[sigma_t(measured_sh(r)), max(r["sigma_x_pa"], r["sigma_y_pa"]),
           min(r["sigma_x_pa"], r["sigma_y_pa"])] for r in allb]
     Y = [r["breakdown_pressure_pa"] for r in allb]
     ata = [[sum(x[i] * x[j] for x in X) for j in range(3)] for i in range(3)]
