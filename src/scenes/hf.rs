@@ -581,8 +581,10 @@ impl Hf {
                 };
                 format!(
                     "{head}: {trend}{drain}. A breakdown{flag} needs a tighter sediment \
-                     (fluid.k0) or a faster injection (hf.injection_rate); docs/fluid.md, \
-                     \"What the default scene does\""
+                     (fluid.k0) or a faster injection (hf.injection_rate); at the paper's rate \
+                     the 10 mm sample breaks down with fluid.k0 = 1e-18 (the paper's \
+                     configuration, examples/paper_tight_step10.toml; docs/studies.md); \
+                     docs/fluid.md, \"What the default scene does\""
                 )
             }
         })
