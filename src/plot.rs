@@ -479,15 +479,22 @@ pub fn pareto(path: &Path, r: &crate::bench::accuracy::Report) -> Result<()> {
         .iter()
         .filter(|p| p.cpu_time_mean_s.is_finite() && p.breakdown_pressure_error.is_finite())
         .collect();
-    let (mut cmin, mut cmax, mut emax) = (f64::MAX, f64::MIN, 1.0f64);
+    let (mut cmin, mut cmax, mut emax, mut spread) = (f64::MAX, f64::MIN, 1.0f64, 0.0f64);
     for p in &pts {
         cmin = cmin.min(p.cpu_time_mean_s);
         cmax = cmax.max(p.cpu_time_mean_s);
         emax = emax.max(100.0 * p.breakdown_pressure_error.abs());
     }
     for s in &r.spread {
-        emax = emax.max(100.0 * s.breakdown_pressure_difference);
+        spread = spread.max(100.0 * s.breakdown_pressure_difference);
     }
+    emax = emax.max(spread);
+    // an outlier far above the spread (a knob's point that fails outright) would squash the
+    // rest into the bottom of the plot: such points are drawn at the top edge, as triangles,
+    // with their error in the label
+    let top = (3.0 * spread).max(10.0);
+    let emax = emax.min(top);
+    let clip = |e: f64| e.min(top);
     if pts.is_empty() {
         (cmin, cmax) = (1.0, 10.0);
     }
@@ -515,8 +522,11 @@ pub fn pareto(path: &Path, r: &crate::bench::accuracy::Report) -> Result<()> {
             .iter()
             .filter(|p| p.hydrate_saturation == s.hydrate_saturation)
             .collect();
+        let on_scale = |p: &crate::bench::accuracy::PointStats| {
+            100.0 * p.breakdown_pressure_error.abs() <= top
+        };
         chart
-            .draw_series(of.iter().map(|p| {
+            .draw_series(of.iter().filter(|p| on_scale(p)).map(|p| {
                 Circle::new(
                     (p.cpu_time_mean_s, 100.0 * p.breakdown_pressure_error.abs()),
                     6,
@@ -526,6 +536,13 @@ pub fn pareto(path: &Path, r: &crate::bench::accuracy::Report) -> Result<()> {
             .map_err(|e| err(path, e))?
             .label(format!("Sh = {}", s.hydrate_saturation))
             .legend(move |(x, y)| Circle::new((x, y), 5, c.filled()));
+        chart
+            .draw_series(
+                of.iter()
+                    .filter(|p| !on_scale(p))
+                    .map(|p| TriangleMarker::new((p.cpu_time_mean_s, top), 8, c.filled())),
+            )
+            .map_err(|e| err(path, e))?;
         let ce: Vec<(f64, f64)> = of
             .iter()
             .map(|p| (p.cpu_time_mean_s, p.breakdown_pressure_error.abs()))
@@ -538,14 +555,15 @@ pub fn pareto(path: &Path, r: &crate::bench::accuracy::Report) -> Result<()> {
             .enumerate()
             .filter(|(i, p)| front_idx.contains(i) || p.preset.is_some())
             .map(|(_, p)| {
-                let text = match &p.preset {
+                let e = 100.0 * p.breakdown_pressure_error.abs();
+                let mut text = match &p.preset {
                     Some(q) if *q != p.point => format!("{q} ({})", p.point),
                     _ => p.point.clone(),
                 };
-                (
-                    text,
-                    (p.cpu_time_mean_s, 100.0 * p.breakdown_pressure_error.abs()),
-                )
+                if e > top {
+                    text += &format!(": {e:.0} %, off the scale");
+                }
+                (text, (p.cpu_time_mean_s, clip(e)))
             })
             .collect();
         chart
@@ -556,7 +574,7 @@ pub fn pareto(path: &Path, r: &crate::bench::accuracy::Report) -> Result<()> {
             .map_err(|e| err(path, e))?;
         let mut front: Vec<(f64, f64)> = front_idx
             .into_iter()
-            .map(|i| (ce[i].0, 100.0 * ce[i].1))
+            .map(|i| (ce[i].0, clip(100.0 * ce[i].1)))
             .collect();
         front.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap());
         chart
