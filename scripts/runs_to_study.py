@@ -2,14 +2,16 @@
 """Assemble single `hbsfrac run` outputs into a study folder that scripts/study_tables.py and
 scripts/point_table.py read (pure Python, no packages).
 
-    python3 scripts/runs_to_study.py OUT_DIR [--rows-from STUDY_DIR:COLUMN=VALUE ...] RUN_DIR...
+    python3 scripts/runs_to_study.py OUT_DIR [--rows-from STUDY_DIR:COLUMN=VALUE ...]
+        [--sigma-t A_MPA,B] RUN_DIR...
 
 Writes OUT_DIR/study.csv with the columns of `hbsfrac study`'s study.csv, one row per RUN_DIR
 (from its summary.json), plus the rows of STUDY_DIR/study.csv whose COLUMN equals VALUE (as
 written there), sorted by injection rate, stresses, Sh and seed; and OUT_DIR/study.md with the
 sigma_t(Sh) line of the first --rows-from study (what study_tables.py reads), or, without
-one, that of `hbsfrac study`'s default calibration. Used for a rate study whose points were
-run one by one (docs/studies.md).
+one, the fit sigma_t = A_MPA MPa * exp(B * Sh) given by --sigma-t (the values the runs'
+`hbsfrac study` would have used, its --sigma-t-a and --sigma-t-b). Used for a rate study
+whose points were run one by one (docs/studies.md).
 """
 import csv
 import json
@@ -24,8 +26,6 @@ COLUMNS = [
     "fracture_orientation_deg", "fracture_connected_orientation_deg", "end_reason", "steps",
     "wall_time_s", "cycles_to_peak", "warnings", "consolidated_saturation",
 ]
-DEFAULT_SIGMA_T = ("sigma_t(Sh) = 0.5940 MPa * exp(1.7000 * Sh), the model's Brazilian "
-                   "calibration (docs/calibration.md)")
 
 
 def fmt(v):
@@ -66,10 +66,15 @@ def main(argv):
     if len(argv) < 2:
         sys.exit(__doc__)
     out, rest = argv[0], argv[1:]
-    rows, sigma_line, runs = [], None, []
+    rows, runs = [], []
+    given, from_study = None, None  # the sigma_t(Sh) line: from --sigma-t, from a study
     i = 0
     while i < len(rest):
-        if rest[i] == "--rows-from":
+        if rest[i] == "--sigma-t":
+            a, _, b = rest[i + 1].partition(",")
+            given = f"sigma_t(Sh) = {float(a):.4f} MPa * exp({float(b):.4f} * Sh)"
+            i += 2
+        elif rest[i] == "--rows-from":
             spec = rest[i + 1]
             study, _, cond = spec.partition(":")
             col, _, val = cond.partition("=")
@@ -80,13 +85,16 @@ def main(argv):
             if not got:
                 sys.exit(f"--rows-from {spec}: no row of {study}/study.csv has {col} = {val}")
             rows += [{k: r.get(k, "") for k in COLUMNS} for r in got]
-            if sigma_line is None:
+            if from_study is None:
                 with open(os.path.join(study, "study.md")) as f:
-                    sigma_line = next((ln.strip() for ln in f if ln.startswith("sigma_t(Sh) =")), None)
+                    from_study = next((ln.strip() for ln in f if ln.startswith("sigma_t(Sh) =")), None)
             i += 2
         else:
             runs.append(rest[i])
             i += 1
+    sigma_line = given or from_study
+    if sigma_line is None:
+        sys.exit("no sigma_t(Sh) fit: give --rows-from a study, or --sigma-t A_MPA,B")
     rows += [row_of_run(d) for d in runs]
     rows.sort(key=lambda r: (float(r["injection_rate_m3s"]), float(r["sigma_x_pa"]),
                              float(r["sigma_y_pa"]), float(r["hydrate_saturation"]),
@@ -98,7 +106,7 @@ def main(argv):
         w.writerows(rows)
     with open(os.path.join(out, "study.md"), "w") as f:
         f.write(f"Assembled by scripts/runs_to_study.py from {len(runs)} runs and "
-                f"{len(rows) - len(runs)} study rows.\n\n{sigma_line or DEFAULT_SIGMA_T}\n")
+                f"{len(rows) - len(runs)} study rows.\n\n{sigma_line}\n")
     print(f"wrote {out}/study.csv ({len(rows)} rows) and {out}/study.md")
 
 

@@ -3,6 +3,7 @@ synthetic studies: single runs assembled into a study folder keep their numbers,
 column takes each point's mean measured Sh and the studies' own sigma_t(Sh) fit, and studies
 made with different fits are refused."""
 import csv
+import importlib.util
 import json
 import math
 import pathlib
@@ -12,14 +13,11 @@ import sys
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 RUNS_TO_STUDY = ROOT / "scripts" / "runs_to_study.py"
 STUDY_TABLES = ROOT / "scripts" / "study_tables.py"
-COLUMNS = [
-    "hydrate_saturation", "measured_saturation", "sigma_x_pa", "sigma_y_pa",
-    "injection_rate_m3s", "seed", "breakdown", "breakdown_pressure_pa", "breakdown_time_s",
-    "peak_pressure_pa", "cracks_total", "cracks_tensile", "cracks_shear", "cracks_ss",
-    "cracks_sh", "cracks_hh", "fracture_extent_m", "fracture_connected_extent_m",
-    "fracture_orientation_deg", "fracture_connected_orientation_deg", "end_reason", "steps",
-    "wall_time_s", "cycles_to_peak", "warnings", "consolidated_saturation",
-]
+# the study.csv columns, as the assembling script writes them
+_spec = importlib.util.spec_from_file_location("runs_to_study", RUNS_TO_STUDY)
+_mod = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(_mod)
+COLUMNS = _mod.COLUMNS
 
 
 def sigma_line(a_mpa, b):
