@@ -9,15 +9,26 @@
 # continues from its checkpoint. About 4.5 h of CPU on the 2-core machine (a balanced run
 # 3-5 min, one at the true Kf 20-30 min, an accurate one 30-45 min). Writes
 # docs/bench/paper_regime_kf.json (or $2) and prints the table.
+# Environment: KINDS (default "bal kf1 acc q05") picks the kinds of run, JOBS (default 2) how many
+# run at a time, HBSFRAC a binary to use instead of building target/release/hbsfrac (a copy
+# keeps a long run apart from rebuilds).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 runs="${1:-out/paper_regime_kf}"
 out="${2:-docs/bench/paper_regime_kf.json}"
-cargo build --release --quiet
+kinds="${KINDS:-bal kf1 acc q05}"
+if [ -z "${HBSFRAC:-}" ]; then
+  cargo build --release --quiet
+  HBSFRAC=target/release/hbsfrac
+fi
+export HBSFRAC
 mkdir -p "$runs"
 jobs=""
-for s in 1 2 3 4 5; do jobs="$jobs bal:$s kf1:$s"; done
-jobs="$jobs acc:1 acc:2 q05:1 q05:3"
+for s in 1 2 3 4 5; do
+  for k in bal kf1; do case " $kinds " in *" $k "*) jobs="$jobs $k:$s" ;; esac; done
+done
+case " $kinds " in *" acc "*) jobs="$jobs acc:1 acc:2" ;; esac
+case " $kinds " in *" q05 "*) jobs="$jobs q05:1 q05:3" ;; esac
 one() {
   kind=${1%%:*}
   s=${1##*:}
@@ -30,15 +41,15 @@ one() {
     q05) extra=(--set numerics.density_scaling_quantile=0.5) ;;
   esac
   if [ -f "$d/checkpoint.bin" ]; then
-    target/release/hbsfrac resume "$d/checkpoint.bin" --quiet
+    "$HBSFRAC" resume "$d/checkpoint.bin" --quiet
   else
-    target/release/hbsfrac run --width 4e-3 --height 4e-3 --sh 0.55 --seed "$s" \
+    "$HBSFRAC" run --width 4e-3 --height 4e-3 --sh 0.55 --seed "$s" \
       --set fluid.k0=1e-18 --t-max 0.3 --threads 1 --quiet --checkpoint-every 0.01 \
       "${extra[@]}" --out "$d"
   fi
 }
 export -f one
-printf '%s\n' $jobs | xargs -P 2 -I{} bash -c 'one "$@"' _ {} "$runs"
+printf '%s\n' $jobs | xargs -P "${JOBS:-2}" -I{} bash -c 'one "$@"' _ {} "$runs"
 python3 - "$runs" "$out" <<'EOF'
 import json, sys, statistics as st, pathlib
 sys.path.insert(0, "bench")
