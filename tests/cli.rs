@@ -410,6 +410,62 @@ fn hf_run_writes_its_outputs() {
     crack_files_hold_the_cracks(&out, &a);
 }
 
+#[test]
+fn bench_main_times_a_run_and_says_whether_it_went_through_breakdown() {
+    // a small sample that breaks down within a millisecond (the accuracy benchmark's
+    // setting), and the same stopped before it can
+    let run = |t_max: &str, name: &str| -> (serde_json::Value, serde_json::Value, String) {
+        let (json, out) = (tmp(&format!("{name}.json")), tmp(name));
+        let o = bin()
+            .args([
+                "bench", "main", "--width", "4e-3", "--height", "4e-3", "--sh", "0.55",
+            ])
+            .args(["--seed", "1", "--rate", "1e-4", "--set", "fluid.k0=1e-15"])
+            .args(["--threads", "1", "--t-max", t_max, "--out"])
+            .arg(&json)
+            .arg("--run-out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let report: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        // the last line printed is the same report
+        let line = String::from_utf8_lossy(&o.stdout)
+            .lines()
+            .last()
+            .unwrap()
+            .to_string();
+        assert_eq!(
+            serde_json::from_str::<serde_json::Value>(&line).unwrap(),
+            report
+        );
+        (
+            report,
+            summary(&out),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    let (r, s, said) = run("0.01", "bench_main_bd");
+    assert_eq!(r["bench"], "main");
+    assert_eq!(r["main_job"], false, "a 4 mm run is not the main job");
+    assert_eq!(r["breakdown"], true);
+    assert_eq!(r["target_wall_time_s"], 60.0);
+    let wall = r["wall_time_s"].as_f64().unwrap();
+    assert!(wall >= r["run_wall_time_s"].as_f64().unwrap() && wall > 0.0);
+    assert_eq!(r["through_breakdown_within_target"], wall <= 60.0);
+    // the run's own outputs, and the numbers the report takes from them
+    for key in ["breakdown_pressure_pa", "breakdown_time_s", "state_hash"] {
+        assert_eq!(r[key], s[key], "{key}");
+    }
+    assert_eq!(r["cycles"], s["steps"]);
+    assert!(said.contains("went through breakdown"), "{said}");
+    let (r, _, said) = run("1e-4", "bench_main_nobd");
+    assert_eq!(r["breakdown"], false);
+    assert_eq!(r["through_breakdown_within_target"], false);
+    assert!(said.contains("did not break down"), "{said}");
+}
+
 /// cracks.csv has one row per crack of the summary's count, ae.csv's windows sum to it.
 fn crack_files_hold_the_cracks(out: &std::path::Path, a: &serde_json::Value) {
     let total = a["cracks"]["total"].as_u64().unwrap();

@@ -353,7 +353,10 @@ struct BenchArgs {
     /// Which benchmark: dem (dry bonded sample throughput), stability (the long stress
     /// cases; writes --out, default docs/bench/stability.json), accuracy (run time against
     /// error, docs/accuracy.md; writes --out, default docs/bench/accuracy.json, and --figure),
-    /// lammps-2d (the peer benchmark of ../shared/bench/lammps-2d, docs/performance.md).
+    /// lammps-2d (the peer benchmark of ../shared/bench/lammps-2d, docs/performance.md),
+    /// main (the main job timed: the scene the flags give, by default the default `hf` scene
+    /// on its embedded defaults, run as `hbsfrac run` runs it, outputs included; writes
+    /// --out, default docs/bench/main.json).
     which: String,
     #[command(flatten)]
     p: ParamArgs,
@@ -404,6 +407,9 @@ struct BenchArgs {
     /// lammps-2d: skip the check against LAMMPS's reference trajectory.
     #[arg(long)]
     no_check: bool,
+    /// main: where the timed run writes its outputs (those of `hbsfrac run --out`).
+    #[arg(long, default_value = "out/bench_main")]
+    run_out: PathBuf,
 }
 
 fn set_path(v: &mut serde_json::Value, path: &str, value: serde_json::Value) -> Result<(), Error> {
@@ -1488,12 +1494,110 @@ fn cmd_bench(a: BenchArgs) -> Result<(), Error> {
         }
         "accuracy" => bench_accuracy(a),
         "lammps-2d" => bench_lammps(a),
+        "main" => bench_main(a),
         other => Err(Error::param(
             "bench",
             other,
-            "one of: dem, stability, accuracy, lammps-2d",
+            "one of: dem, stability, accuracy, lammps-2d, main",
         )),
     }
+}
+
+/// The wall time the main job may take through breakdown (issue 5).
+const MAIN_JOB_TARGET_S: f64 = 60.0;
+
+/// `bench main`: the main job (or the run the flags give) timed from start to its outputs
+/// written, as `hbsfrac run` runs it (the sample from the cache unless --no-cache), and
+/// whether it went through breakdown within [`MAIN_JOB_TARGET_S`].
+fn bench_main(a: BenchArgs) -> Result<(), Error> {
+    let started = std::time::Instant::now();
+    let p = resolve(&a.p)?;
+    // the main job's parameters (the thread count aside, which changes no result)
+    let mut main_job = resolve(&ParamArgs::default())?;
+    main_job.numerics.threads = p.numerics.threads;
+    let is_main = p == main_job;
+    hbsfrac::io::check_writable(&a.run_out)?;
+    let mut sim = Simulation::with_options(p.clone(), &opts(&a.p))?;
+    let mut w = Watch::new(&sim, None, Vec::new(), a.run_out.clone());
+    let s = run_watched_with(&mut sim, &mut w, progress_bar(true, &p))?;
+    hbsfrac::io::write_outputs(&a.run_out, &sim, &s)?;
+    let wall = started.elapsed().as_secs_f64();
+    let hf = s.hf.as_ref();
+    let breakdown = hf.is_some_and(|h| h.breakdown);
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|m| m.trim().to_string())
+        })
+        .unwrap_or_default();
+    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
+    let within = breakdown && wall <= MAIN_JOB_TARGET_S;
+    let what = if is_main {
+        "The main job"
+    } else {
+        "This run (not the main job, whose parameters are the embedded defaults)"
+    };
+    let verdict = match (hf, breakdown) {
+        (None, _) => format!("{what} is not an hf run: no breakdown to time"),
+        (Some(h), false) => format!(
+            "{what} did not break down (end: {} at {:.4e} s of injection; peak {:.4e} Pa, \
+             final {:.4e} Pa) in {wall:.1} s: the {MAIN_JOB_TARGET_S} s target is for a run \
+             through breakdown (docs/fluid.md: at the default k0 = 1e-13 the default scene \
+             leaks off)",
+            h.end_reason.map_or("-", |r| r.name()),
+            h.injection_time_s,
+            h.peak_pressure_pa,
+            h.final_pressure_pa
+        ),
+        (Some(_), true) => format!(
+            "{what} went through breakdown in {wall:.1} s, {} the {MAIN_JOB_TARGET_S} s target",
+            if within { "within" } else { "over" }
+        ),
+    };
+    let report = serde_json::json!({
+        "bench": "main",
+        "main_job": is_main,
+        "scene": s.scene,
+        "params": a.p.params.as_ref().map(|f| f.display().to_string()),
+        "preset": a.p.preset.clone(),
+        "seed": s.seed,
+        "threads": s.provenance.threads,
+        "cores": cores,
+        "cpu": cpu,
+        "particles": s.particles,
+        "cycles": s.steps,
+        "simulated_time_s": s.simulated_time_s,
+        "wall_time_s": wall,
+        "run_wall_time_s": s.wall_time_s,
+        "setup_time_s": s.setup_time_s,
+        "breakdown": breakdown,
+        "breakdown_pressure_pa": hf.and_then(|h| h.breakdown_pressure_pa),
+        "breakdown_time_s": hf.and_then(|h| h.breakdown_time_s),
+        "peak_pressure_pa": hf.map(|h| h.peak_pressure_pa),
+        "final_pressure_pa": hf.map(|h| h.final_pressure_pa),
+        "target_wall_time_s": MAIN_JOB_TARGET_S,
+        "through_breakdown_within_target": within,
+        "verdict": verdict,
+        "state_hash": s.state_hash,
+        "profile": s.profile,
+        "warnings": s.warnings,
+        "commit": s.provenance.commit,
+    });
+    let line = serde_json::to_string(&report).unwrap();
+    let out = a
+        .out
+        .unwrap_or_else(|| PathBuf::from("docs/bench/main.json"));
+    hbsfrac::io::write_atomic(
+        &out,
+        (serde_json::to_string_pretty(&report).unwrap() + "\n").as_bytes(),
+    )?;
+    eprintln!("{verdict}");
+    eprintln!("wrote {} and {}", out.display(), a.run_out.display());
+    println!("{line}");
+    Ok(())
 }
 
 fn bench_lammps(a: BenchArgs) -> Result<(), Error> {
