@@ -412,16 +412,30 @@ fn hf_run_writes_its_outputs() {
 
 #[test]
 fn bench_main_times_a_run_and_says_whether_it_went_through_breakdown() {
-    // a small sample that breaks down within a millisecond (the accuracy benchmark's
-    // setting), and the same stopped before it can
+    // a small sample that breaks down after about a millisecond of injection (the accuracy
+    // benchmark's setting), and the same stopped before it can
+    let flags = [
+        "--width",
+        "4e-3",
+        "--height",
+        "4e-3",
+        "--sh",
+        "0.55",
+        "--seed",
+        "1",
+        "--rate",
+        "1e-4",
+        "--set",
+        "fluid.k0=1e-15",
+        "--threads",
+        "1",
+    ];
     let run = |t_max: &str, name: &str| -> (serde_json::Value, serde_json::Value, String) {
         let (json, out) = (tmp(&format!("{name}.json")), tmp(name));
         let o = bin()
-            .args([
-                "bench", "main", "--width", "4e-3", "--height", "4e-3", "--sh", "0.55",
-            ])
-            .args(["--seed", "1", "--rate", "1e-4", "--set", "fluid.k0=1e-15"])
-            .args(["--threads", "1", "--t-max", t_max, "--out"])
+            .args(["bench", "main"])
+            .args(flags)
+            .args(["--t-max", t_max, "--out"])
             .arg(&json)
             .arg("--run-out")
             .arg(&out)
@@ -453,17 +467,34 @@ fn bench_main_times_a_run_and_says_whether_it_went_through_breakdown() {
     assert_eq!(r["target_wall_time_s"], 60.0);
     let wall = r["wall_time_s"].as_f64().unwrap();
     assert!(wall >= r["run_wall_time_s"].as_f64().unwrap() && wall > 0.0);
-    assert_eq!(r["through_breakdown_within_target"], wall <= 60.0);
     // the run's own outputs, and the numbers the report takes from them
     for key in ["breakdown_pressure_pa", "breakdown_time_s", "state_hash"] {
         assert_eq!(r[key], s[key], "{key}");
     }
     assert_eq!(r["cycles"], s["steps"]);
-    assert!(said.contains("went through breakdown"), "{said}");
+    assert!(said.contains("ran through breakdown"), "{said}");
+    // the target is the main job's: no verdict on it for another run
+    assert!(r["through_breakdown_within_target"].is_null());
+    // the same run as `hbsfrac run` makes
+    let plain = tmp("bench_main_run");
+    let st = bin()
+        .arg("run")
+        .args(flags)
+        .args(["--t-max", "0.01", "--quiet", "--out"])
+        .arg(&plain)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    assert_eq!(summary(&plain)["state_hash"], r["state_hash"]);
     let (r, _, said) = run("1e-4", "bench_main_nobd");
     assert_eq!(r["breakdown"], false);
-    assert_eq!(r["through_breakdown_within_target"], false);
+    assert!(r["through_breakdown_within_target"].is_null());
     assert!(said.contains("did not break down"), "{said}");
+    // a run other than the main job does not overwrite the main job's report
+    refused(
+        &["bench", "main", "--t-max", "1e-4"],
+        &["--out", "main job"],
+    );
 }
 
 /// cracks.csv has one row per crack of the summary's count, ae.csv's windows sum to it.

@@ -1506,17 +1506,42 @@ fn cmd_bench(a: BenchArgs) -> Result<(), Error> {
 /// The wall time the main job may take through breakdown (issue 5).
 const MAIN_JOB_TARGET_S: f64 = 60.0;
 
+/// Whether the parameters `p` are the main job's (the embedded defaults), the thread count
+/// aside (it changes no result).
+fn is_main_job(p: &Params) -> Result<bool, Error> {
+    let mut main_job = resolve(&ParamArgs::default())?;
+    main_job.numerics.threads = p.numerics.threads;
+    Ok(*p == main_job)
+}
+
 /// `bench main`: the main job (or the run the flags give) timed from start to its outputs
-/// written, as `hbsfrac run` runs it (the sample from the cache unless --no-cache), and
-/// whether it went through breakdown within [`MAIN_JOB_TARGET_S`].
+/// written, as `hbsfrac run` runs it (the sample from the cache unless --no-cache; no
+/// progress bar and no table printed), and whether it went through breakdown within
+/// [`MAIN_JOB_TARGET_S`]. The target is the main job's: for another run the report says so
+/// and leaves the verdict on it out, and such a run needs its own --out (the default file
+/// holds the main job's).
 fn bench_main(a: BenchArgs) -> Result<(), Error> {
     let started = std::time::Instant::now();
     let p = resolve(&a.p)?;
-    // the main job's parameters (the thread count aside, which changes no result)
-    let mut main_job = resolve(&ParamArgs::default())?;
-    main_job.numerics.threads = p.numerics.threads;
-    let is_main = p == main_job;
+    let is_main = is_main_job(&p)?;
+    let out = match (&a.out, is_main) {
+        (Some(f), _) => f.clone(),
+        (None, true) => PathBuf::from("docs/bench/main.json"),
+        (None, false) => {
+            return Err(Error::param(
+                "--out",
+                "not given",
+                "a file for the report of a run other than the main job (the default, \
+                 docs/bench/main.json, holds the main job's: `hbsfrac bench main` with no \
+                 scene flags)",
+            ))
+        }
+    };
+    // where the report and the run's outputs go is checked before the run
     hbsfrac::io::check_writable(&a.run_out)?;
+    if let Some(d) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        hbsfrac::io::check_writable(d)?;
+    }
     let mut sim = Simulation::with_options(p.clone(), &opts(&a.p))?;
     let mut w = Watch::new(&sim, None, Vec::new(), a.run_out.clone());
     let s = run_watched_with(&mut sim, &mut w, progress_bar(true, &p))?;
@@ -1534,27 +1559,44 @@ fn bench_main(a: BenchArgs) -> Result<(), Error> {
         })
         .unwrap_or_default();
     let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
-    let within = breakdown && wall <= MAIN_JOB_TARGET_S;
+    let threads = s.provenance.threads;
+    let sample = if s.sample.from_cache {
+        "the sample from the cache"
+    } else {
+        "the sample prepared in the run"
+    };
+    let how = format!("{threads} thread(s) on {cores} core(s), {sample}");
     let what = if is_main {
         "The main job"
     } else {
         "This run (not the main job, whose parameters are the embedded defaults)"
     };
+    let within = is_main.then_some(breakdown && wall <= MAIN_JOB_TARGET_S);
     let verdict = match (hf, breakdown) {
         (None, _) => format!("{what} is not an hf run: no breakdown to time"),
         (Some(h), false) => format!(
             "{what} did not break down (end: {} at {:.4e} s of injection; peak {:.4e} Pa, \
-             final {:.4e} Pa) in {wall:.1} s: the {MAIN_JOB_TARGET_S} s target is for a run \
-             through breakdown (docs/fluid.md: at the default k0 = 1e-13 the default scene \
-             leaks off)",
+             final {:.4e} Pa); it ran to its outputs in {wall:.1} s ({how}){}",
             h.end_reason.map_or("-", |r| r.name()),
             h.injection_time_s,
             h.peak_pressure_pa,
-            h.final_pressure_pa
+            h.final_pressure_pa,
+            if is_main {
+                format!(
+                    ". The {MAIN_JOB_TARGET_S} s target is for a run through breakdown \
+                     (docs/fluid.md: at the default k0 = 1e-13 the default scene leaks off)"
+                )
+            } else {
+                String::new()
+            }
         ),
         (Some(_), true) => format!(
-            "{what} went through breakdown in {wall:.1} s, {} the {MAIN_JOB_TARGET_S} s target",
-            if within { "within" } else { "over" }
+            "{what} ran through breakdown to its outputs in {wall:.1} s ({how}){}",
+            match within {
+                Some(true) => format!(", within the {MAIN_JOB_TARGET_S} s target"),
+                Some(false) => format!(", over the {MAIN_JOB_TARGET_S} s target"),
+                None => String::new(),
+            }
         ),
     };
     let report = serde_json::json!({
@@ -1562,11 +1604,12 @@ fn bench_main(a: BenchArgs) -> Result<(), Error> {
         "main_job": is_main,
         "scene": s.scene,
         "params": a.p.params.as_ref().map(|f| f.display().to_string()),
-        "preset": a.p.preset.clone(),
+        "preset": s.params.preset,
         "seed": s.seed,
-        "threads": s.provenance.threads,
+        "threads": threads,
         "cores": cores,
         "cpu": cpu,
+        "sample_from_cache": s.sample.from_cache,
         "particles": s.particles,
         "cycles": s.steps,
         "simulated_time_s": s.simulated_time_s,
@@ -1586,17 +1629,16 @@ fn bench_main(a: BenchArgs) -> Result<(), Error> {
         "warnings": s.warnings,
         "commit": s.provenance.commit,
     });
-    let line = serde_json::to_string(&report).unwrap();
-    let out = a
-        .out
-        .unwrap_or_else(|| PathBuf::from("docs/bench/main.json"));
     hbsfrac::io::write_atomic(
         &out,
         (serde_json::to_string_pretty(&report).unwrap() + "\n").as_bytes(),
     )?;
+    for w in &s.warnings {
+        eprintln!("warning: {w}");
+    }
     eprintln!("{verdict}");
     eprintln!("wrote {} and {}", out.display(), a.run_out.display());
-    println!("{line}");
+    println!("{}", serde_json::to_string(&report).unwrap());
     Ok(())
 }
 
@@ -1795,5 +1837,32 @@ fn main() -> ExitCode {
             eprintln!("error: {e}");
             ExitCode::from(2)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_main_job_is_known_by_its_parameters() {
+        let main_job = |f: fn(&mut ParamArgs)| {
+            let mut a = ParamArgs::default();
+            f(&mut a);
+            is_main_job(&resolve(&a).unwrap()).unwrap()
+        };
+        assert!(main_job(|_| {}));
+        assert!(
+            main_job(|a| a.threads = Some(1)),
+            "the thread count changes no result"
+        );
+        assert!(main_job(|a| a.preset = Some("balanced".into())));
+        assert!(
+            main_job(|a| a.no_cache = true),
+            "the same job, with its sample made anew"
+        );
+        assert!(!main_job(|a| a.t_max = Some(1e-3)));
+        assert!(!main_job(|a| a.preset = Some("fast".into())));
+        assert!(!main_job(|a| a.seed = Some(7)));
     }
 }
