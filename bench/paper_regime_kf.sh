@@ -11,7 +11,7 @@
 # docs/bench/paper_regime_kf.json (or $2) and prints the table.
 # Environment: KINDS (default "bal kf1 acc q05") picks the kinds of run, JOBS (default 2) how many
 # run at a time, HBSFRAC a binary to use instead of building target/release/hbsfrac (a copy
-# keeps a long run apart from rebuilds).
+# keeps a long run apart from rebuilds), SH the hydrate saturation (default 0.55).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 runs="${1:-out/paper_regime_kf}"
@@ -22,6 +22,7 @@ if [ -z "${HBSFRAC:-}" ]; then
   HBSFRAC=target/release/hbsfrac
 fi
 export HBSFRAC
+export SH="${SH:-0.55}"
 mkdir -p "$runs"
 jobs=""
 for s in 1 2 3 4 5; do
@@ -43,7 +44,7 @@ one() {
   if [ -f "$d/checkpoint.bin" ]; then
     "$HBSFRAC" resume "$d/checkpoint.bin" --quiet
   else
-    "$HBSFRAC" run --width 4e-3 --height 4e-3 --sh 0.55 --seed "$s" \
+    "$HBSFRAC" run --width 4e-3 --height 4e-3 --sh "$SH" --seed "$s" \
       --set fluid.k0=1e-18 --t-max 0.3 --threads 1 --quiet --checkpoint-every 0.01 \
       "${extra[@]}" --out "$d"
   fi
