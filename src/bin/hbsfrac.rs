@@ -794,15 +794,30 @@ fn cmd_run(mut a: RunArgs) -> Result<(), Error> {
             hbsfrac::io::check_writable(d)?;
         }
     }
+    run_job(p, &opts(&a.p), checkpoint, pictures, &a.out, a.quiet).map(|_| ())
+}
+
+/// A run of `p` to its end with its outputs written to `out` (`hbsfrac run`, and the run
+/// `bench main` times): checkpoints every `checkpoint.0` scene seconds into `checkpoint.1`,
+/// pictures at the scene times `pictures`.
+fn run_job(
+    p: Params,
+    ro: &RunOptions,
+    checkpoint: Option<(f64, PathBuf)>,
+    pictures: Vec<f64>,
+    out: &std::path::Path,
+    quiet: bool,
+) -> Result<Summary, Error> {
     // always watched: the hf state at breakdown is drawn in every run (the bar shows while
     // the sample is prepared)
-    let bar = progress_bar(a.quiet, &p);
-    let mut sim = Simulation::with_options(p, &opts(&a.p))?;
+    let bar = progress_bar(quiet, &p);
+    let mut sim = Simulation::with_options(p, ro)?;
     let t = sim.scene_time();
     let checkpoint = checkpoint.map(|(every, path)| (every, t + every, path));
-    let mut w = Watch::new(&sim, checkpoint, pictures, a.out.clone());
+    let mut w = Watch::new(&sim, checkpoint, pictures, out.to_path_buf());
     let s = run_watched_with(&mut sim, &mut w, bar)?;
-    finish(&a.out, &sim, &s, a.quiet)
+    finish(out, &sim, &s, quiet)?;
+    Ok(s)
 }
 
 fn cmd_resume(a: ResumeArgs) -> Result<(), Error> {
@@ -1515,8 +1530,8 @@ fn is_main_job(p: &Params) -> Result<bool, Error> {
 }
 
 /// `bench main`: the main job (or the run the flags give) timed from start to its outputs
-/// written, as `hbsfrac run` runs it (the sample from the cache unless --no-cache; no
-/// progress bar and no table printed), and whether it went through breakdown within
+/// written, through `hbsfrac run`'s own [`run_job`] (the sample from the cache unless
+/// --no-cache; no progress bar and no table printed), and whether it went through breakdown within
 /// [`MAIN_JOB_TARGET_S`]. The target is the main job's: for another run the report says so
 /// and leaves the verdict on it out, and such a run needs its own --out (the default file
 /// holds the main job's).
@@ -1542,10 +1557,8 @@ fn bench_main(a: BenchArgs) -> Result<(), Error> {
     if let Some(d) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         hbsfrac::io::check_writable(d)?;
     }
-    let mut sim = Simulation::with_options(p.clone(), &opts(&a.p))?;
-    let mut w = Watch::new(&sim, None, Vec::new(), a.run_out.clone());
-    let s = run_watched_with(&mut sim, &mut w, progress_bar(true, &p))?;
-    hbsfrac::io::write_outputs(&a.run_out, &sim, &s)?;
+    // quiet: no progress bar and no table; the warnings are printed
+    let s = run_job(p, &opts(&a.p), None, Vec::new(), &a.run_out, true)?;
     let wall = started.elapsed().as_secs_f64();
     let hf = s.hf.as_ref();
     let breakdown = hf.is_some_and(|h| h.breakdown);
@@ -1633,9 +1646,6 @@ fn bench_main(a: BenchArgs) -> Result<(), Error> {
         &out,
         (serde_json::to_string_pretty(&report).unwrap() + "\n").as_bytes(),
     )?;
-    for w in &s.warnings {
-        eprintln!("warning: {w}");
-    }
     eprintln!("{verdict}");
     eprintln!("wrote {} and {}", out.display(), a.run_out.display());
     println!("{}", serde_json::to_string(&report).unwrap());
