@@ -208,13 +208,40 @@ impl<const W: usize> Padded<W> {
 /// Slots per row of the padded triangles.
 const L_SLOTS: usize = 3;
 
+/// Largest diagonal block of the preconditioner.
+const BLOCK_MAX: usize = 8;
+
+/// A pipe puts its two domains into one diagonal block of the preconditioner when its
+/// `dt*C` exceeds this times the smaller of their storages `V/Kf` (largest first, while the
+/// block stays within [`BLOCK_MAX`]).
+const STRONG: f64 = 10.0;
+
 /// Scratch space of the implicit solve, kept between steps: the sparsity pattern of the
-/// matrix (rebuilt when the network's structure changes) and the vectors of the iteration.
+/// matrix and its diagonal blocks (rebuilt when the network's structure changes) and the
+/// vectors of the iteration.
+///
+/// The unknowns are solved in an order of their own (`perm`): the diagonal blocks, groups of
+/// up to [`BLOCK_MAX`] domains joined by strong pipes, are contiguous, the single domains
+/// first and then the blocks by size (each group in the order of its smallest domain). A
+/// group of domains joined by pipes far more conductive than their storage (the pores
+/// between grains that do not touch, and which the tight matrix around them barely drains)
+/// is a nearly singular Laplacian that a scalar incomplete factor approximates badly; with
+/// the group inverted exactly the iteration needs one or two steps where it needed 10-40.
 #[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct Workspace {
     /// Structure epoch the pattern was built for.
     epoch: Option<u64>,
-    /// Full symmetric pattern (CSR over all domains; drained rows are identity rows).
+    /// The solve's order: `perm[i]` is the domain solved i-th, `iperm` its inverse.
+    perm: Vec<u32>,
+    iperm: Vec<u32>,
+    /// Rows `0..nsingle` are blocks of one; then the blocks `bstart[k]..bstart[k + 1]`.
+    nsingle: u32,
+    bstart: Vec<u32>,
+    /// For each block, row by row, the positions in `val` of its dense entries
+    /// (`u32::MAX` where the pattern has none), and the offset of each block's entries.
+    bpos: Vec<u32>,
+    boff: Vec<u32>,
+    /// Full symmetric pattern in the solve's order (CSR; drained rows are identity rows).
     row: Vec<u32>,
     col: Vec<u32>,
     /// Position of the diagonal in each row.
@@ -223,17 +250,27 @@ pub struct Workspace {
     /// is drained).
     ppos: Vec<(u32, u32)>,
     val: Vec<f64>,
-    /// The preconditioner's triangles: A's strictly lower part (same pattern, columns < i)
-    /// and the D-ILU pivots K.
+    /// The preconditioner's triangles: A's strictly lower part outside the diagonal blocks
+    /// (columns < i) and the pivots K of the single rows.
     lrow: Vec<u32>,
     lcol: Vec<u32>,
     ldiag: Vec<f64>,
-    /// 1/ldiag (the sweeps multiply instead of divide) and `2*k_i - a_ii` (the diagonal of
-    /// the Eisenstat form): recomputed with the pivots at every step.
+    /// 1/ldiag of the single rows (the sweeps multiply instead of divide), `2*k_i - a_ii`
+    /// (the diagonal of the Eisenstat form), and for every row the diagonal of K^-1:
+    /// recomputed with the pivots at every step.
     #[serde(skip)]
     ldinv: Vec<f64>,
     #[serde(skip)]
     ediag: Vec<f64>,
+    #[serde(skip)]
+    dinv: Vec<f64>,
+    /// The blocks' pivots K_B, their inverses and `E_B = 2 K_B - A_BB` (dense, by `boff`).
+    #[serde(skip)]
+    kmat: Vec<f64>,
+    #[serde(skip)]
+    kinv: Vec<f64>,
+    #[serde(skip)]
+    emat: Vec<f64>,
     /// For each strictly-lower entry of L, its position in `val`.
     lsrc: Vec<u32>,
     /// The strictly upper part of L^T by rows (CSR; `usrc` its positions in `val`), so that
@@ -244,7 +281,8 @@ pub struct Workspace {
     usrc: Vec<u32>,
     /// The padded layouts of L (strictly lower) and L^T (strictly upper), rebuilt from the
     /// CSR pattern whenever they do not match it (also after a restore, as they are not
-    /// serialised).
+    /// serialised). The single rows are stored divided by their pivot, the block rows as
+    /// they are.
     #[serde(skip)]
     lpad: Padded<L_SLOTS>,
     #[serde(skip)]
@@ -255,25 +293,198 @@ pub struct Workspace {
     ap: Vec<f64>,
     x: Vec<f64>,
     b: Vec<f64>,
-    /// The Eisenstat operator's two scratch vectors (set up at every step).
+    /// The Eisenstat operator's two scratch vectors and the blocks' right-hand sides (set up
+    /// at every step).
     #[serde(skip)]
     t: Vec<f64>,
     #[serde(skip)]
     w: Vec<f64>,
+    #[serde(skip)]
+    y: Vec<f64>,
     sumc: Vec<f64>,
     /// Pressures before the last implicit step (same structure), for the warm start.
     prev: Vec<f64>,
 }
 
+/// `out = M x` for a dense s x s block stored by rows.
+/// The blocks come sorted by size, so the dispatch on it is predicted, and each size has
+/// its loops unrolled.
+#[inline(always)]
+fn block_mv(m: &[f64], s: usize, x: &[f64], out: &mut [f64]) {
+    #[inline(always)]
+    fn mv<const S: usize>(m: &[f64], x: &[f64], out: &mut [f64]) {
+        let (m, x, out) = (&m[..S * S], &x[..S], &mut out[..S]);
+        for p in 0..S {
+            let mut acc = 0.0;
+            for q in 0..S {
+                acc += m[p * S + q] * x[q];
+            }
+            out[p] = acc;
+        }
+    }
+    match s {
+        2 => mv::<2>(m, x, out),
+        3 => mv::<3>(m, x, out),
+        4 => mv::<4>(m, x, out),
+        5 => mv::<5>(m, x, out),
+        6 => mv::<6>(m, x, out),
+        7 => mv::<7>(m, x, out),
+        8 => mv::<8>(m, x, out),
+        _ => {
+            for p in 0..s {
+                let mut acc = 0.0;
+                for q in 0..s {
+                    acc += m[p * s + q] * x[q];
+                }
+                out[p] = acc;
+            }
+        }
+    }
+}
+
+/// The inverse of a symmetric positive definite s x s block (by rows): its Cholesky factor
+/// L, then L^-1, then `L^-T L^-1`; `None` when a pivot is not positive.
+fn spd_inverse(k: &[f64], s: usize, inv: &mut [f64]) -> Option<()> {
+    fn inv_n<const S: usize>(k: &[f64], inv: &mut [f64]) -> Option<()> {
+        let (k, inv) = (&k[..S * S], &mut inv[..S * S]);
+        let mut l = [[0.0f64; S]; S];
+        for j in 0..S {
+            let mut d = k[j * S + j];
+            for m in 0..j {
+                d -= l[j][m] * l[j][m];
+            }
+            if d <= 0.0 || !d.is_finite() {
+                return None;
+            }
+            let d = d.sqrt();
+            let dinv = 1.0 / d;
+            l[j][j] = d;
+            for i in j + 1..S {
+                let mut v = k[i * S + j];
+                for m in 0..j {
+                    v -= l[i][m] * l[j][m];
+                }
+                l[i][j] = v * dinv;
+            }
+        }
+        // g = L^-1 (lower triangular)
+        let mut g = [[0.0f64; S]; S];
+        for i in 0..S {
+            g[i][i] = 1.0 / l[i][i];
+            for j in 0..i {
+                let mut v = 0.0;
+                for m in j..i {
+                    v += l[i][m] * g[m][j];
+                }
+                g[i][j] = -v * g[i][i];
+            }
+        }
+        // K^-1 = g^T g, symmetric
+        for i in 0..S {
+            for j in i..S {
+                let mut v = 0.0;
+                for m in j..S {
+                    v += g[m][i] * g[m][j];
+                }
+                inv[i * S + j] = v;
+                inv[j * S + i] = v;
+            }
+        }
+        Some(())
+    }
+    match s {
+        1 => inv_n::<1>(k, inv),
+        2 => inv_n::<2>(k, inv),
+        3 => inv_n::<3>(k, inv),
+        4 => inv_n::<4>(k, inv),
+        5 => inv_n::<5>(k, inv),
+        6 => inv_n::<6>(k, inv),
+        7 => inv_n::<7>(k, inv),
+        8 => inv_n::<8>(k, inv),
+        _ => panic!("a block of {s} rows (at most {BLOCK_MAX})"),
+    }
+}
+
 impl Workspace {
-    fn build_pattern(&mut self, d: &Domains, pipes: &[Pipe]) {
+    /// The solve's order and blocks: pipes stronger than [`STRONG`], strongest first, join
+    /// their domains' groups while the group stays within [`BLOCK_MAX`].
+    fn build_blocks(&mut self, d: &Domains, pipes: &[Pipe], dt: f64, kf: f64) {
         let n = d.len();
+        let mut strong: Vec<(f64, u32)> = Vec::new();
+        for (k, p) in pipes.iter().enumerate() {
+            let (a, b) = (p.a as usize, p.b as usize);
+            if a == b || d.drained[a] || d.drained[b] {
+                continue;
+            }
+            let m = d.volume[a].min(d.volume[b]) / kf;
+            let s = dt * p.c / m;
+            if s > STRONG {
+                strong.push((s, k as u32));
+            }
+        }
+        strong.sort_by(|x, y| y.0.total_cmp(&x.0).then(x.1.cmp(&y.1)));
+        let mut parent: Vec<u32> = (0..n as u32).collect();
+        let mut size = vec![1u32; n];
+        fn root(parent: &mut [u32], mut i: u32) -> u32 {
+            while parent[i as usize] != i {
+                let g = parent[parent[i as usize] as usize];
+                parent[i as usize] = g;
+                i = g;
+            }
+            i
+        }
+        for &(_, k) in &strong {
+            let p = pipes[k as usize];
+            let (ra, rb) = (root(&mut parent, p.a), root(&mut parent, p.b));
+            if ra != rb && (size[ra as usize] + size[rb as usize]) as usize <= BLOCK_MAX {
+                // the smaller index is the root, so a group is named by its smallest domain
+                let (lo, hi) = if ra < rb { (ra, rb) } else { (rb, ra) };
+                parent[hi as usize] = lo;
+                size[lo as usize] += size[hi as usize];
+            }
+        }
+        let groups: Vec<u32> = (0..n as u32).map(|i| root(&mut parent, i)).collect();
+        let mut order: Vec<u32> = (0..n as u32).collect();
+        order.sort_by_key(|&i| (size[groups[i as usize] as usize], groups[i as usize], i));
+        self.perm = order;
+        self.iperm = vec![0; n];
+        for (i, &dm) in self.perm.iter().enumerate() {
+            self.iperm[dm as usize] = i as u32;
+        }
+        self.nsingle = self
+            .perm
+            .iter()
+            .take_while(|&&dm| size[groups[dm as usize] as usize] == 1)
+            .count() as u32;
+        self.bstart.clear();
+        let mut i = self.nsingle as usize;
+        while i < n {
+            self.bstart.push(i as u32);
+            i += size[groups[self.perm[i] as usize] as usize] as usize;
+        }
+        self.bstart.push(n as u32);
+    }
+
+    fn build_pattern(&mut self, d: &Domains, pipes: &[Pipe], dt: f64, kf: f64) {
+        let n = d.len();
+        self.build_blocks(d, pipes, dt, kf);
+        // the block of each row in the solve's order (the single rows each their own)
+        let mut blk = vec![0u32; n];
+        for i in 0..self.nsingle as usize {
+            blk[i] = i as u32;
+        }
+        for (k, w) in self.bstart.windows(2).enumerate() {
+            for i in w[0]..w[1] {
+                blk[i as usize] = (n + k) as u32;
+            }
+        }
+        let ip = &self.iperm;
         let mut nb: Vec<Vec<u32>> = vec![Vec::new(); n];
         for p in pipes {
             let (a, b) = (p.a as usize, p.b as usize);
             if a != b && !d.drained[a] && !d.drained[b] {
-                nb[a].push(p.b);
-                nb[b].push(p.a);
+                nb[ip[a] as usize].push(ip[b]);
+                nb[ip[b] as usize].push(ip[a]);
             }
         }
         self.row.clear();
@@ -301,16 +512,34 @@ impl Workspace {
             .map(|p| {
                 let (a, b) = (p.a as usize, p.b as usize);
                 if a != b && !d.drained[a] && !d.drained[b] {
+                    let (ia, ib) = (ip[a] as usize, ip[b] as usize);
                     (
-                        find(&self.row, &self.col, a, p.b),
-                        find(&self.row, &self.col, b, p.a),
+                        find(&self.row, &self.col, ia, ib as u32),
+                        find(&self.row, &self.col, ib, ia as u32),
                     )
                 } else {
                     (u32::MAX, u32::MAX)
                 }
             })
             .collect();
-        // strictly lower pattern of L
+        // the blocks' dense entries
+        self.bpos.clear();
+        self.boff.clear();
+        for w in self.bstart.windows(2) {
+            let (s0, s1) = (w[0] as usize, w[1] as usize);
+            self.boff.push(self.bpos.len() as u32);
+            for i in s0..s1 {
+                for j in s0..s1 {
+                    let (rs, re) = (self.row[i] as usize, self.row[i + 1] as usize);
+                    let pos = match self.col[rs..re].binary_search(&(j as u32)) {
+                        Ok(k) => (rs + k) as u32,
+                        Err(_) => u32::MAX,
+                    };
+                    self.bpos.push(pos);
+                }
+            }
+        }
+        // strictly lower pattern of L, outside the blocks
         self.lrow.clear();
         self.lcol.clear();
         self.lsrc.clear();
@@ -318,7 +547,7 @@ impl Workspace {
         for i in 0..n {
             for k in self.row[i]..self.row[i + 1] {
                 let c = self.col[k as usize];
-                if (c as usize) < i {
+                if (c as usize) < i && blk[c as usize] != blk[i] {
                     self.lcol.push(c);
                     self.lsrc.push(k);
                 }
@@ -352,13 +581,14 @@ impl Workspace {
         self.ldiag.resize(n, 0.0);
     }
 
-    /// Assemble A = diag(V/Kf) + dt*L (free rows), identity on drained rows.
+    /// Assemble A = diag(V/Kf) + dt*L (free rows), identity on drained rows, in the solve's
+    /// order.
     fn assemble(&mut self, d: &Domains, pipes: &[Pipe], dt: f64, kf: f64) {
         for v in self.val.iter_mut() {
             *v = 0.0;
         }
         for k in 0..d.len() {
-            self.val[self.dpos[k] as usize] = if d.drained[k] {
+            self.val[self.dpos[self.iperm[k] as usize] as usize] = if d.drained[k] {
                 1.0
             } else {
                 d.volume[k] / kf + dt * self.sumc[k]
@@ -372,35 +602,83 @@ impl Workspace {
         }
     }
 
-    /// The D-ILU pivots of the assembled matrix: `k_i = a_ii - sum_{j<i} a_ij^2/k_j`, so that
-    /// `M = (K + L) K^-1 (K + L^T)` (L the strictly lower part of A) has A's diagonal. On this
-    /// network (the pore graph has few triangles) it is nearly IC(0), and its triangles are
-    /// A's own, which the Eisenstat form of the iteration needs. A non-positive pivot is
-    /// replaced by `a_ii`, which keeps M positive definite. Each row of the padded triangles
-    /// is filled, divided by its pivot, as soon as the pivot is known.
+    /// The block D-ILU pivots of the assembled matrix, `M = (K + L) K^-1 (K + L^T)` with L
+    /// the strictly lower part of A outside the diagonal blocks: a single row's pivot is
+    /// `k_i = a_ii - sum_{j<i} a_ij^2 (K^-1)_jj`, a block's `K_B = A_BB` less the same sums
+    /// on its diagonal, inverted exactly. A non-positive pivot is replaced by `a_ii`, and a
+    /// block that is not positive definite by `A_BB` (a principal block of a positive
+    /// definite matrix), which keeps M positive definite. M has A's diagonal blocks and
+    /// A's triangles outside them, which the Eisenstat form of the iteration needs. Each
+    /// single row of the padded triangles is filled, divided by its pivot, as soon as the
+    /// pivot is known.
     fn factor(&mut self) {
         let n = self.ldiag.len();
         self.ldinv.resize(n, 0.0);
         self.ediag.resize(n, 0.0);
+        self.dinv.resize(n, 0.0);
+        let dense = self.bpos.len();
+        self.kmat.resize(dense, 0.0);
+        self.kinv.resize(dense, 0.0);
+        self.emat.resize(dense, 0.0);
         assert!(self.lpad.is_for(n) && self.upad.is_for(n));
         let (val, lrow, lsrc, lcol, dpos) =
             (&self.val, &self.lrow, &self.lsrc, &self.lcol, &self.dpos);
-        for i in 0..n {
+        let correction = |dinv: &[f64], i: usize| -> f64 {
             let (s, e) = (lrow[i] as usize, lrow[i + 1] as usize);
             let mut sq = 0.0;
             for (&k, &j) in lsrc[s..e].iter().zip(&lcol[s..e]) {
                 let a = val[k as usize];
-                sq += a * a * self.ldinv[j as usize];
+                sq += a * a * dinv[j as usize];
             }
+            sq
+        };
+        for i in 0..self.nsingle as usize {
             let aii = val[dpos[i] as usize];
-            let piv = aii - sq;
+            let piv = aii - correction(&self.dinv, i);
             let k = if piv > 0.0 { piv } else { aii };
             let kinv = 1.0 / k;
             self.ldiag[i] = k;
             self.ldinv[i] = kinv;
+            self.dinv[i] = kinv;
             self.ediag[i] = 2.0 * k - aii;
             self.lpad.fill_row(i, val, kinv);
             self.upad.fill_row(i, val, kinv);
+        }
+        for (b, w) in self.bstart.windows(2).enumerate() {
+            let (s0, s1) = (w[0] as usize, w[1] as usize);
+            let s = s1 - s0;
+            let o = self.boff[b] as usize;
+            let a_of = |q: usize| -> f64 {
+                let pos = self.bpos[o + q];
+                if pos == u32::MAX {
+                    0.0
+                } else {
+                    val[pos as usize]
+                }
+            };
+            let kb = &mut self.kmat[o..o + s * s];
+            for q in 0..s * s {
+                kb[q] = a_of(q);
+            }
+            for p in 0..s {
+                kb[p * s + p] -= correction(&self.dinv, s0 + p);
+            }
+            let kinv = &mut self.kinv[o..o + s * s];
+            if spd_inverse(kb, s, kinv).is_none() {
+                for q in 0..s * s {
+                    kb[q] = a_of(q);
+                }
+                spd_inverse(kb, s, kinv).expect("a principal block of an SPD matrix");
+            }
+            for q in 0..s * s {
+                self.emat[o + q] = 2.0 * kb[q] - a_of(q);
+            }
+            for p in 0..s {
+                self.dinv[s0 + p] = kinv[p * s + p];
+                self.ldiag[s0 + p] = kb[p * s + p];
+                self.lpad.fill_row(s0 + p, val, 1.0);
+                self.upad.fill_row(s0 + p, val, 1.0);
+            }
         }
     }
 
@@ -418,22 +696,44 @@ impl Workspace {
         self.upad.check(n);
     }
 
-    /// `u = (K + L)^-1 w`. The rows are stored divided by their pivot, so that
-    /// `u_i = w_i/k_i - sum_j (a_ij/k_i)*u_j` has no division after the sum.
-    fn forward(&self, w: &[f64], u: &mut [f64]) {
+    fn check_blocks(&self, n: usize) {
+        assert!(self.nsingle as usize <= n && self.ldiag.len() == n);
+        assert!(self.bstart.first().is_none_or(|&s| s == self.nsingle));
+        assert!(self.bstart.last().is_none_or(|&e| e as usize == n));
+        assert!(self.bstart.is_empty() || self.bstart.len() == self.boff.len() + 1);
+        assert!(self
+            .bstart
+            .windows(2)
+            .all(|w| w[0] < w[1] && (w[1] - w[0]) as usize <= BLOCK_MAX));
+        assert!(self.bstart.len() > 1 || self.nsingle as usize == n);
+    }
+
+    /// `u = (K + L)^-1 w`. The single rows are stored divided by their pivot, so that
+    /// `u_i = w_i/k_i - sum_j (a_ij/k_i)*u_j` has no division after the sum; a block's rows
+    /// gather the solved rows before it, then K_B^-1 solves the block.
+    fn forward(&self, w: &[f64], u: &mut [f64], y: &mut [f64]) {
         let n = self.ldinv.len();
-        assert!(self.lpad.is_for(n) && w.len() >= n && u.len() >= n);
-        for i in 0..n {
+        assert!(self.lpad.is_for(n) && w.len() >= n && u.len() >= n && y.len() >= n);
+        for i in 0..self.nsingle as usize {
             u[i] = self.lpad.tri_row(i, w[i] * self.ldinv[i], u);
+        }
+        for (b, win) in self.bstart.windows(2).enumerate() {
+            let (s0, s1) = (win[0] as usize, win[1] as usize);
+            let s = s1 - s0;
+            let o = self.boff[b] as usize;
+            for i in s0..s1 {
+                y[i] = self.lpad.tri_row(i, w[i], u);
+            }
+            block_mv(&self.kinv[o..o + s * s], s, &y[s0..s1], &mut u[s0..s1]);
         }
     }
 
     /// The operator of the Eisenstat form on p: `t = (K + L^T)^-1 p`, `w = p - E t` (in the
     /// backward sweep), then `q = t + (K + L)^-1 w` with the forward sweep in place on w, and
     /// `p . q` summed as [`dot`]. With `beta`, p is first updated to `z + beta*p` (CG's new
-    /// direction), row by row in the backward sweep, which reads p only at its own row. The
-    /// row-to-row chains of the sweeps are latency-bound, so the elementwise work rides along
-    /// in them.
+    /// direction), row by row in the backward sweep, which reads p only at its own row (or
+    /// block). The row-to-row chains of the sweeps are latency-bound, so the elementwise
+    /// work rides along in them.
     fn operator(
         &self,
         p: &mut [f64],
@@ -441,30 +741,95 @@ impl Workspace {
         t: &mut [f64],
         w: &mut [f64],
         q: &mut [f64],
+        y: &mut [f64],
     ) -> f64 {
         let n = self.ldinv.len();
         assert!(self.lpad.is_for(n) && self.upad.is_for(n));
-        assert!(p.len() >= n && t.len() >= n && w.len() >= n && q.len() >= n);
-        if let Some((z, beta)) = update {
+        assert!(p.len() >= n && t.len() >= n && w.len() >= n && q.len() >= n && y.len() >= n);
+        let ns = self.nsingle as usize;
+        if let Some((z, _)) = update {
             assert!(z.len() >= n);
-            for i in (0..n).rev() {
+        }
+        for (b, win) in self.bstart.windows(2).enumerate().rev() {
+            let (s0, s1) = (win[0] as usize, win[1] as usize);
+            let s = s1 - s0;
+            let o = self.boff[b] as usize;
+            for i in s0..s1 {
+                if let Some((z, beta)) = update {
+                    p[i] = z[i] + beta * p[i];
+                }
+                y[i] = self.upad.tri_row(i, p[i], t);
+            }
+            block_mv(&self.kinv[o..o + s * s], s, &y[s0..s1], &mut t[s0..s1]);
+            block_mv(&self.emat[o..o + s * s], s, &t[s0..s1], &mut y[s0..s1]);
+            for i in s0..s1 {
+                w[i] = p[i] - y[i];
+            }
+        }
+        if let Some((z, beta)) = update {
+            for i in (0..ns).rev() {
                 p[i] = z[i] + beta * p[i];
                 t[i] = self.upad.tri_row(i, p[i] * self.ldinv[i], t);
                 w[i] = p[i] - self.ediag[i] * t[i];
             }
         } else {
-            for i in (0..n).rev() {
+            for i in (0..ns).rev() {
                 t[i] = self.upad.tri_row(i, p[i] * self.ldinv[i], t);
                 w[i] = p[i] - self.ediag[i] * t[i];
             }
         }
         let mut acc = [0.0f64; 4];
-        for i in 0..n {
+        for i in 0..ns {
             w[i] = self.lpad.tri_row(i, w[i] * self.ldinv[i], w);
             q[i] = w[i] + t[i];
             acc[i % 4] += p[i] * q[i];
         }
+        for (b, win) in self.bstart.windows(2).enumerate() {
+            let (s0, s1) = (win[0] as usize, win[1] as usize);
+            let s = s1 - s0;
+            let o = self.boff[b] as usize;
+            for i in s0..s1 {
+                y[i] = self.lpad.tri_row(i, w[i], w);
+            }
+            block_mv(&self.kinv[o..o + s * s], s, &y[s0..s1], &mut w[s0..s1]);
+            for i in s0..s1 {
+                q[i] = w[i] + t[i];
+                acc[i % 4] += p[i] * q[i];
+            }
+        }
         (acc[0] + acc[1]) + (acc[2] + acc[3])
+    }
+
+    /// `out = K v` (the pivots: the single rows' and the blocks'), and `v . out` summed as
+    /// [`dot`].
+    fn apply_k(&self, v: &[f64], out: &mut [f64]) -> f64 {
+        let n = self.ldiag.len();
+        assert!(v.len() >= n && out.len() >= n);
+        for i in 0..self.nsingle as usize {
+            out[i] = self.ldiag[i] * v[i];
+        }
+        for (b, win) in self.bstart.windows(2).enumerate() {
+            let (s0, s1) = (win[0] as usize, win[1] as usize);
+            let s = s1 - s0;
+            let o = self.boff[b] as usize;
+            block_mv(&self.kmat[o..o + s * s], s, &v[s0..s1], &mut out[s0..s1]);
+        }
+        dot(&v[..n], &out[..n])
+    }
+
+    /// `out = E v` with `E = 2K - (A's diagonal blocks)`.
+    fn apply_e(&self, v: &[f64], out: &mut [f64]) {
+        let n = self.ldiag.len();
+        assert!(v.len() >= n && out.len() >= n);
+        for i in 0..self.nsingle as usize {
+            out[i] = self.ediag[i] * v[i];
+        }
+        for (b, win) in self.bstart.windows(2).enumerate() {
+            let (s0, s1) = (win[0] as usize, win[1] as usize);
+            let s = s1 - s0;
+            let o = self.boff[b] as usize;
+            block_mv(&self.emat[o..o + s * s], s, &v[s0..s1], &mut out[s0..s1]);
+        }
     }
 }
 
@@ -488,33 +853,18 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3])
 }
 
-/// The CG update `x += alpha*p`, `r -= alpha*q`, and the preconditioned residual
-/// `z = diag*r`; returns `r . r` and `r . z`, each summed as [`dot`] sums (element k into
-/// partial sum k mod 4), so the same bits as separate passes.
-fn cg_update(
-    x: &mut [f64],
-    r: &mut [f64],
-    z: &mut [f64],
-    diag: &[f64],
-    p: &[f64],
-    q: &[f64],
-    alpha: f64,
-) -> (f64, f64) {
+/// The CG update `x += alpha*p`, `r -= alpha*q`; returns `r . r` summed as [`dot`] sums
+/// (element k into partial sum k mod 4).
+fn cg_update(x: &mut [f64], r: &mut [f64], p: &[f64], q: &[f64], alpha: f64) -> f64 {
     let n = x.len();
-    let (r, z, diag, p, q) = (&mut r[..n], &mut z[..n], &diag[..n], &p[..n], &q[..n]);
+    let (r, p, q) = (&mut r[..n], &p[..n], &q[..n]);
     let mut acc = [0.0f64; 4];
-    let mut acz = [0.0f64; 4];
     for k in 0..n {
         x[k] += alpha * p[k];
         r[k] -= alpha * q[k];
         acc[k % 4] += r[k] * r[k];
-        z[k] = diag[k] * r[k];
-        acz[k % 4] += r[k] * z[k];
     }
-    (
-        (acc[0] + acc[1]) + (acc[2] + acc[3]),
-        (acz[0] + acz[1]) + (acz[2] + acz[3]),
-    )
+    (acc[0] + acc[1]) + (acc[2] + acc[3])
 }
 
 /// Stability limit of forward Euler on this network: min over non-drained domains of
@@ -601,11 +951,12 @@ pub fn step_explicit(
     )
 }
 
-/// Backward Euler by conjugate gradients preconditioned with the D-ILU factor in
+/// Backward Euler by conjugate gradients preconditioned with the block D-ILU factor in
 /// Eisenstat's form, warm-started from the pressures extrapolated from the last two steps.
-/// `epoch` identifies the network's
-/// structure: the sparsity pattern is rebuilt when it changes. Errors when the solve does not
-/// reach `tol` (residual relative to the right-hand side) in `max_iter` iterations.
+/// `epoch` identifies the network's structure: the sparsity pattern and the blocks are
+/// rebuilt when it changes (the blocks from the conductances and volumes of that step).
+/// Errors when the solve does not reach `tol` (residual relative to the right-hand side) in
+/// `max_iter` iterations.
 #[allow(clippy::too_many_arguments)]
 pub fn step_implicit(
     d: &mut Domains,
@@ -620,9 +971,9 @@ pub fn step_implicit(
 ) -> Result<(f64, SolveStats)> {
     let n = d.len();
     let lim = explicit_limit(d, pipes, kf, &mut ws.sumc);
-    let new_pattern = ws.epoch != Some(epoch) || ws.dpos.len() != n;
+    let new_pattern = ws.epoch != Some(epoch) || ws.dpos.len() != n || ws.perm.len() != n;
     if new_pattern {
-        ws.build_pattern(d, pipes);
+        ws.build_pattern(d, pipes, dt, kf);
         ws.epoch = Some(epoch);
         ws.prev.clear();
     }
@@ -630,6 +981,7 @@ pub fn step_implicit(
     if new_pattern || !ws.lpad.is_for(n) || !ws.upad.is_for(n) {
         ws.build_padded();
     }
+    ws.check_blocks(n);
     ws.assemble(d, pipes, dt, kf);
     ws.factor();
     let mut r = std::mem::take(&mut ws.r);
@@ -640,67 +992,93 @@ pub fn step_implicit(
     let mut b = std::mem::take(&mut ws.b);
     let mut t = std::mem::take(&mut ws.t);
     let mut w = std::mem::take(&mut ws.w);
+    let mut y = std::mem::take(&mut ws.y);
     for v in [
-        &mut r, &mut z, &mut pv, &mut ap, &mut x, &mut b, &mut t, &mut w,
+        &mut r, &mut z, &mut pv, &mut ap, &mut x, &mut b, &mut t, &mut w, &mut y,
     ] {
         v.clear();
         v.resize(n, 0.0);
     }
-    // warm start: the pressures extrapolated linearly from the last two steps
+    // warm start: the pressures extrapolated linearly from the last two steps (the vectors
+    // of the iteration are in the solve's order)
     let extrapolate = ws.prev.len() == n;
-    for k in 0..n {
+    for (i, &k) in ws.perm.iter().enumerate() {
+        let k = k as usize;
         if !d.drained[k] {
-            b[k] = d.excess[k] + d.source[k] * dt + (d.reference[k] - d.volume[k]);
-            x[k] = d.pressure[k] - p0;
+            b[i] = d.excess[k] + d.source[k] * dt + (d.reference[k] - d.volume[k]);
+            x[i] = d.pressure[k] - p0;
             if extrapolate {
-                x[k] += d.pressure[k] - ws.prev[k];
+                x[i] += d.pressure[k] - ws.prev[k];
             }
         }
     }
     ws.prev.clone_from(&d.pressure);
     // Conjugate gradients on the split-preconditioned system (K+L)^-1 A (K+L^T)^-1 y =
     // (K+L)^-1 b with x = (K+L^T)^-1 y, preconditioned by K (Eisenstat 1981): since
-    // A = (K+L) + (K+L^T) - E with E = diag(2K - A), the operator on p is t + (K+L)^-1 (p - E t)
-    // with t = (K+L^T)^-1 p: two triangular sweeps an iteration and no product with A. x is
-    // carried directly (x += alpha*t). r holds the split residual (K+L)^-1 (b - A x); the
-    // residual the tolerance is on, b - A x = (K+L) r, is formed when the split one says it
-    // may be met.
-    let true_rr = |ws: &Workspace, r: &[f64]| -> f64 {
+    // A = (K+L) + (K+L^T) - E with E = 2K - (A's diagonal blocks), the operator on p is
+    // t + (K+L)^-1 (p - E t) with t = (K+L^T)^-1 p: two triangular sweeps an iteration and
+    // no product with A. x is carried directly (x += alpha*t). r holds the split residual
+    // (K+L)^-1 (b - A x); the residual the tolerance is on, b - A x = (K+L) r, is formed
+    // when the split one says it may be near.
+    let true_rr = |ws: &Workspace, r: &[f64], y: &mut [f64]| -> f64 {
+        ws.apply_k(r, y);
+        let ns = ws.nsingle as usize;
         let mut acc = [0.0f64; 4];
         for i in 0..n {
-            let v = ws.ldiag[i] * (r[i] + ws.lpad.row_dot(i, r));
+            // the single rows are stored divided by their pivot
+            let v = if i < ns {
+                ws.ldiag[i] * (r[i] + ws.lpad.row_dot(i, r))
+            } else {
+                y[i] + ws.lpad.row_dot(i, r)
+            };
             acc[i % 4] += v * v;
         }
         (acc[0] + acc[1]) + (acc[2] + acc[3])
     };
     // r = (K+L)^-1 (b - (K+L^T) x + E x) - x
+    ws.apply_k(&x, &mut t);
+    ws.apply_e(&x, &mut ap);
+    let ns = ws.nsingle as usize;
     for i in 0..n {
-        let y = ws.ldiag[i] * (x[i] + ws.upad.row_dot(i, &x));
-        w[i] = b[i] - y + ws.ediag[i] * x[i];
+        let kx = if i < ns {
+            ws.ldiag[i] * (x[i] + ws.upad.row_dot(i, &x))
+        } else {
+            t[i] + ws.upad.row_dot(i, &x)
+        };
+        w[i] = b[i] - kx + ap[i];
     }
-    ws.forward(&w, &mut r);
+    ws.forward(&w, &mut r, &mut y);
     for i in 0..n {
         r[i] -= x[i];
     }
     let bnorm2 = dot(&b, &b);
     let target = tol * tol * bnorm2;
     let mut rs = dot(&r, &r);
-    let mut rr = true_rr(ws, &r);
+    let mut rr = true_rr(ws, &r, &mut y);
     // the ratio of the true to the split residual at the last check
     let mut ratio = if rs > 0.0 { rr / rs } else { 1.0 };
+    // the true residual is formed once the split one, scaled by that ratio, is within
+    // `CHECK_BAND` of the target (in the squared norms): the ratio drifts as CG runs (the
+    // split residual falls more slowly than the true one), and a check only when the scaled
+    // split residual met the target ran on for up to twice the iterations needed
+    const CHECK_BAND: f64 = 100.0;
     let mut iters = 0u32;
     let mut failure = None;
     if rr > target && bnorm2 > 0.0 {
-        for k in 0..n {
-            z[k] = ws.ldiag[k] * r[k];
-        }
+        let mut rz = ws.apply_k(&r, &mut z);
         pv.copy_from_slice(&z);
-        let mut rz = dot(&r, &z);
         // CG's next direction `z + beta*pv`, formed in the next operator's sweep
         let mut beta = None;
         loop {
             iters += 1;
-            let pap = ws.operator(&mut pv, beta.map(|b| (&z[..], b)), &mut t, &mut w, &mut ap);
+            let pap = ws.operator(
+                &mut pv,
+                beta.map(|b| (&z[..], b)),
+                &mut t,
+                &mut w,
+                &mut ap,
+                &mut y,
+            );
             if pap <= 0.0 || !pap.is_finite() {
                 failure = Some(format!(
                     "the matrix lost positive definiteness (p^T A p = {pap:e})"
@@ -708,10 +1086,9 @@ pub fn step_implicit(
                 break;
             }
             let alpha = rz / pap;
-            let rz_new;
-            (rs, rz_new) = cg_update(&mut x, &mut r, &mut z, &ws.ldiag, &t, &ap, alpha);
-            if rs * ratio <= target {
-                rr = true_rr(ws, &r);
+            rs = cg_update(&mut x, &mut r, &t, &ap, alpha);
+            if rs * ratio <= CHECK_BAND * target {
+                rr = true_rr(ws, &r, &mut y);
                 ratio = if rs > 0.0 { rr / rs } else { 1.0 };
                 if rr <= target {
                     break;
@@ -724,15 +1101,18 @@ pub fn step_implicit(
                 ));
                 break;
             }
+            let rz_new = ws.apply_k(&r, &mut z);
             beta = Some(rz_new / rz);
             rz = rz_new;
         }
     }
-    for k in 0..n {
-        x[k] = if d.drained[k] { p0 } else { x[k] + p0 };
+    // the pressures back in the domains' order
+    for (i, &k) in ws.perm.iter().enumerate() {
+        let k = k as usize;
+        t[k] = if d.drained[k] { p0 } else { x[i] + p0 };
     }
     let drained = if failure.is_none() {
-        apply_flows(d, pipes, &x, dt)
+        apply_flows(d, pipes, &t, dt)
     } else {
         0.0
     };
@@ -744,6 +1124,7 @@ pub fn step_implicit(
     ws.b = b;
     ws.t = t;
     ws.w = w;
+    ws.y = y;
     if let Some(what) = failure {
         return Err(Error::NotConverged {
             stage: "implicit pressure solve".into(),
@@ -960,7 +1341,33 @@ mod tests {
         }
         d.update_pressures(0.0, kf);
         let dt = 3e-7;
-        // dense: (V/Kf) x + dt sum C (x - x_j) = M - V + S dt on free rows, x = 0 on drained
+        let x = dense_step(&d, &pipes, dt, kf);
+        let mut ws = Workspace::default();
+        let before: f64 = d.excess.iter().sum();
+        let (drained, st) =
+            step_implicit(&mut d, &pipes, dt, 0.0, kf, 1e-13, 500, 0, &mut ws).unwrap();
+        assert!(st.iterations > 1);
+        let scale = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        for k in 0..n {
+            // the pressure after the step is the solved one (the flows it implies change each
+            // content so that p = Kf*(M/V - 1) gives it back), drained domains at p0
+            assert!(
+                (d.pressure[k] - x[k]).abs() <= 1e-9 * scale,
+                "domain {k}: {} against {}",
+                d.pressure[k],
+                x[k]
+            );
+        }
+        // fluid balance: what the source added is stored or drained
+        let after: f64 = d.excess.iter().sum();
+        let added = 1e-4 * dt;
+        assert!(((after - before) + drained - added).abs() <= 1e-12 * added.max(before.abs()));
+    }
+
+    /// The backward Euler step solved densely (partial pivoting): `(V/Kf) x + dt sum C (x -
+    /// x_j) = M - V + S dt` on the free rows, x = 0 on the drained ones.
+    fn dense_step(d: &Domains, pipes: &[Pipe], dt: f64, kf: f64) -> Vec<f64> {
+        let n = d.len();
         let mut a = vec![vec![0.0f64; n]; n];
         let mut rhs = vec![0.0f64; n];
         for k in 0..n {
@@ -968,10 +1375,10 @@ mod tests {
                 a[k][k] = 1.0;
             } else {
                 a[k][k] = d.volume[k] / kf;
-                rhs[k] = d.excess[k] + d.source[k] * dt;
+                rhs[k] = d.excess[k] + d.source[k] * dt + (d.reference[k] - d.volume[k]);
             }
         }
-        for p in &pipes {
+        for p in pipes {
             let (i, j) = (p.a as usize, p.b as usize);
             for (r, o) in [(i, j), (j, i)] {
                 if !d.drained[r] {
@@ -1001,26 +1408,97 @@ mod tests {
             let s: f64 = (r + 1..n).map(|c| a[r][c] * x[c]).sum();
             x[r] = (rhs[r] - s) / a[r][r];
         }
-        let mut ws = Workspace::default();
-        let before: f64 = d.excess.iter().sum();
-        let (drained, st) =
-            step_implicit(&mut d, &pipes, dt, 0.0, kf, 1e-13, 500, 0, &mut ws).unwrap();
-        assert!(st.iterations > 1);
-        let scale = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        x
+    }
+
+    /// Groups of domains joined by pipes far more conductive than their storage (the pores
+    /// between grains that do not touch, in a tight matrix): the solve puts them into
+    /// diagonal blocks of at most BLOCK_MAX domains, strongest pipes first, gives the dense
+    /// solution, and needs only a few iterations where the scalar factor needed dozens.
+    #[test]
+    fn strongly_joined_groups_are_solved_as_blocks() {
+        let n = 90;
+        let kf = 2.2e8;
+        let dt = 3e-6;
+        let mut rng = crate::math::Rng::new(11);
+        let mut d = Domains::default();
         for k in 0..n {
-            // the pressure after the step is the solved one (the flows it implies change each
-            // content so that p = Kf*(M/V - 1) gives it back), drained domains at p0
+            let v = rng.range(1.0, 4.0) * 1e-9;
+            let p = rng.range(0.0, 1e6);
+            d.volume.push(v);
+            // contents and volumes apart, as after the grains moved
+            d.reference.push(v * rng.range(0.999, 1.001));
+            d.excess.push(v * p / kf);
+            d.pressure.push(0.0);
+            d.drained.push(k == 0 || k == n - 1);
+            d.source.push(if k == 45 { 5e-7 } else { 0.0 });
+        }
+        d.update_pressures(0.0, kf);
+        // storage V/Kf is about 1e-17; weak pipes dt*C about 1e-19, strong ones 1e-14
+        let mut pipes = Vec::new();
+        for a in 0..n as u32 - 1 {
+            pipes.push(Pipe {
+                a,
+                b: a + 1,
+                c: rng.range(0.5, 2.0) * 3e-14,
+            });
+        }
+        // rings of strongly joined domains: sizes 3 to 7, and one of 13 (larger than a block)
+        let mut start = 2u32;
+        for size in [3u32, 4, 5, 6, 7, 13, 4, 3] {
+            for i in 0..size {
+                let (a, b) = (start + i, start + (i + 1) % size);
+                pipes.push(Pipe {
+                    a,
+                    b,
+                    c: rng.range(0.5, 2.0) * 3e-9,
+                });
+            }
+            start += size + 2;
+        }
+        assert!(start < n as u32 - 1);
+        let x = dense_step(&d, &pipes, dt, kf);
+        let scale = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let mut ws = Workspace::default();
+        let mut e = d.clone();
+        let before: f64 = e.excess.iter().sum();
+        let (drained, st) =
+            step_implicit(&mut e, &pipes, dt, 0.0, kf, 1e-13, 500, 0, &mut ws).unwrap();
+        for k in 0..n {
             assert!(
-                (d.pressure[k] - x[k]).abs() <= 1e-9 * scale,
+                (e.pressure[k] - x[k]).abs() <= 1e-9 * scale,
                 "domain {k}: {} against {}",
-                d.pressure[k],
+                e.pressure[k],
                 x[k]
             );
         }
-        // fluid balance: what the source added is stored or drained
-        let after: f64 = d.excess.iter().sum();
-        let added = 1e-4 * dt;
+        let after: f64 = e.excess.iter().sum();
+        let added = 5e-7 * dt;
         assert!(((after - before) + drained - added).abs() <= 1e-12 * added.max(before.abs()));
+        // the blocks: every ring is in blocks of at most BLOCK_MAX, the 13 split in two
+        let sizes: Vec<u32> = ws.bstart.windows(2).map(|w| w[1] - w[0]).collect();
+        assert!(
+            sizes.iter().all(|&s| (2..=BLOCK_MAX as u32).contains(&s)),
+            "{sizes:?}"
+        );
+        assert_eq!(
+            sizes.iter().sum::<u32>(),
+            3 + 4 + 5 + 6 + 7 + 13 + 4 + 3,
+            "{sizes:?}"
+        );
+        assert!(sizes.windows(2).all(|w| w[0] <= w[1]), "by size: {sizes:?}");
+        let mut seen = ws.perm.clone();
+        seen.sort_unstable();
+        assert!(seen.iter().enumerate().all(|(i, &k)| k as usize == i));
+        // even to 1e-13 a handful of iterations (the scalar D-ILU needs 26)
+        assert!(st.iterations <= 6, "{} iterations to 1e-13", st.iterations);
+        let mut e = d.clone();
+        let mut ws = Workspace::default();
+        let (_, st) = step_implicit(&mut e, &pipes, dt, 0.0, kf, 1e-6, 500, 0, &mut ws).unwrap();
+        // the tolerance of the presets in a few, from a cold start
+        assert!(st.iterations <= 4, "{} iterations to 1e-6", st.iterations);
+        let err = (0..n).fold(0.0f64, |m, k| m.max((e.pressure[k] - x[k]).abs()));
+        assert!(err <= 1e-4 * scale, "{err:e} against {scale:e}");
     }
 
     /// A new network structure with the same number of domains (a merge and a split in one
