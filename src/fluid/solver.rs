@@ -342,67 +342,75 @@ fn block_mv(m: &[f64], s: usize, x: &[f64], out: &mut [f64]) {
     }
 }
 
-/// The inverse of a symmetric positive definite s x s block (by rows): its Cholesky factor
+/// The inverse of a symmetric positive definite S x S block (by rows): its Cholesky factor
 /// L, then L^-1, then `L^-T L^-1`; `None` when a pivot is not positive.
-fn spd_inverse(k: &[f64], s: usize, inv: &mut [f64]) -> Option<()> {
-    fn inv_n<const S: usize>(k: &[f64], inv: &mut [f64]) -> Option<()> {
-        let (k, inv) = (&k[..S * S], &mut inv[..S * S]);
-        let mut l = [[0.0f64; S]; S];
-        for j in 0..S {
-            let mut d = k[j * S + j];
+#[inline(always)]
+fn spd_inverse_n<const S: usize>(k: &[f64], inv: &mut [f64]) -> Option<()> {
+    let (k, inv) = (&k[..S * S], &mut inv[..S * S]);
+    let mut l = [[0.0f64; S]; S];
+    for j in 0..S {
+        let mut d = k[j * S + j];
+        for m in 0..j {
+            d -= l[j][m] * l[j][m];
+        }
+        if d <= 0.0 || !d.is_finite() {
+            return None;
+        }
+        let d = d.sqrt();
+        let dinv = 1.0 / d;
+        l[j][j] = d;
+        for i in j + 1..S {
+            let mut v = k[i * S + j];
             for m in 0..j {
-                d -= l[j][m] * l[j][m];
+                v -= l[i][m] * l[j][m];
             }
-            if d <= 0.0 || !d.is_finite() {
-                return None;
-            }
-            let d = d.sqrt();
-            let dinv = 1.0 / d;
-            l[j][j] = d;
-            for i in j + 1..S {
-                let mut v = k[i * S + j];
-                for m in 0..j {
-                    v -= l[i][m] * l[j][m];
-                }
-                l[i][j] = v * dinv;
-            }
+            l[i][j] = v * dinv;
         }
-        // g = L^-1 (lower triangular)
-        let mut g = [[0.0f64; S]; S];
-        for i in 0..S {
-            g[i][i] = 1.0 / l[i][i];
-            for j in 0..i {
-                let mut v = 0.0;
-                for m in j..i {
-                    v += l[i][m] * g[m][j];
-                }
-                g[i][j] = -v * g[i][i];
-            }
-        }
-        // K^-1 = g^T g, symmetric
-        for i in 0..S {
-            for j in i..S {
-                let mut v = 0.0;
-                for m in j..S {
-                    v += g[m][i] * g[m][j];
-                }
-                inv[i * S + j] = v;
-                inv[j * S + i] = v;
-            }
-        }
-        Some(())
     }
-    match s {
-        1 => inv_n::<1>(k, inv),
-        2 => inv_n::<2>(k, inv),
-        3 => inv_n::<3>(k, inv),
-        4 => inv_n::<4>(k, inv),
-        5 => inv_n::<5>(k, inv),
-        6 => inv_n::<6>(k, inv),
-        7 => inv_n::<7>(k, inv),
-        8 => inv_n::<8>(k, inv),
-        _ => panic!("a block of {s} rows (at most {BLOCK_MAX})"),
+    // g = L^-1 (lower triangular)
+    let mut g = [[0.0f64; S]; S];
+    for i in 0..S {
+        g[i][i] = 1.0 / l[i][i];
+        for j in 0..i {
+            let mut v = 0.0;
+            for m in j..i {
+                v += l[i][m] * g[m][j];
+            }
+            g[i][j] = -v * g[i][i];
+        }
     }
+    // K^-1 = g^T g, symmetric
+    for i in 0..S {
+        for j in i..S {
+            let mut v = 0.0;
+            for m in j..S {
+                v += g[m][i] * g[m][j];
+            }
+            inv[i * S + j] = v;
+            inv[j * S + i] = v;
+        }
+    }
+    Some(())
+}
+
+/// The D-ILU correction of row i's pivot: `sum_j a_ij^2 (K^-1)_jj` over the row's entries of
+/// L (those outside its block, in the rows solved before it).
+#[inline(always)]
+fn correction(
+    val: &[f64],
+    lrow: &[u32],
+    lsrc: &[u32],
+    lcol: &[u32],
+    dinv: &[f64],
+    i: usize,
+) -> f64 {
+    let (s, e) = (lrow[i] as usize, lrow[i + 1] as usize);
+    let mut sq = 0.0;
+    for (&k, &j) in lsrc[s..e].iter().zip(&lcol[s..e]) {
+        let a = val[k as usize];
+        sq += a * a * dinv[j as usize];
+    }
+    sq
 }
 
 impl Workspace {
@@ -583,23 +591,36 @@ impl Workspace {
 
     /// Assemble A = diag(V/Kf) + dt*L (free rows), identity on drained rows, in the solve's
     /// order.
-    fn assemble(&mut self, d: &Domains, pipes: &[Pipe], dt: f64, kf: f64) {
+    /// Also sums each domain's conductances (`sumc`) and returns the network's explicit limit
+    /// (as [`explicit_limit`], in the same pass).
+    fn assemble(&mut self, d: &Domains, pipes: &[Pipe], dt: f64, kf: f64) -> f64 {
+        let n = d.len();
         for v in self.val.iter_mut() {
             *v = 0.0;
         }
-        for k in 0..d.len() {
-            self.val[self.dpos[self.iperm[k] as usize] as usize] = if d.drained[k] {
-                1.0
-            } else {
-                d.volume[k] / kf + dt * self.sumc[k]
-            };
-        }
+        self.sumc.clear();
+        self.sumc.resize(n, 0.0);
         for (p, &(ab, ba)) in pipes.iter().zip(&self.ppos) {
+            self.sumc[p.a as usize] += p.c;
+            self.sumc[p.b as usize] += p.c;
             if ab != u32::MAX {
                 self.val[ab as usize] -= dt * p.c;
                 self.val[ba as usize] -= dt * p.c;
             }
         }
+        let mut lim = f64::INFINITY;
+        for k in 0..n {
+            let sc = self.sumc[k];
+            self.val[self.dpos[self.iperm[k] as usize] as usize] = if d.drained[k] {
+                1.0
+            } else {
+                if sc > 0.0 {
+                    lim = lim.min(d.volume[k] / (kf * sc));
+                }
+                d.volume[k] / kf + dt * sc
+            };
+        }
+        lim
     }
 
     /// The block D-ILU pivots of the assembled matrix, `M = (K + L) K^-1 (K + L^T)` with L
@@ -623,18 +644,9 @@ impl Workspace {
         assert!(self.lpad.is_for(n) && self.upad.is_for(n));
         let (val, lrow, lsrc, lcol, dpos) =
             (&self.val, &self.lrow, &self.lsrc, &self.lcol, &self.dpos);
-        let correction = |dinv: &[f64], i: usize| -> f64 {
-            let (s, e) = (lrow[i] as usize, lrow[i + 1] as usize);
-            let mut sq = 0.0;
-            for (&k, &j) in lsrc[s..e].iter().zip(&lcol[s..e]) {
-                let a = val[k as usize];
-                sq += a * a * dinv[j as usize];
-            }
-            sq
-        };
         for i in 0..self.nsingle as usize {
             let aii = val[dpos[i] as usize];
-            let piv = aii - correction(&self.dinv, i);
+            let piv = aii - correction(val, lrow, lsrc, lcol, &self.dinv, i);
             let k = if piv > 0.0 { piv } else { aii };
             let kinv = 1.0 / k;
             self.ldiag[i] = k;
@@ -644,40 +656,95 @@ impl Workspace {
             self.lpad.fill_row(i, val, kinv);
             self.upad.fill_row(i, val, kinv);
         }
-        for (b, w) in self.bstart.windows(2).enumerate() {
-            let (s0, s1) = (w[0] as usize, w[1] as usize);
-            let s = s1 - s0;
-            let o = self.boff[b] as usize;
-            let a_of = |q: usize| -> f64 {
-                let pos = self.bpos[o + q];
-                if pos == u32::MAX {
-                    0.0
-                } else {
-                    val[pos as usize]
+        // the blocks come sorted by size: each run of one size with its loops unrolled
+        let nb = self.boff.len();
+        let size = |bs: &[u32], b: usize| (bs[b + 1] - bs[b]) as usize;
+        let mut b0 = 0;
+        while b0 < nb {
+            let s = size(&self.bstart, b0);
+            let mut b1 = b0 + 1;
+            while b1 < nb && size(&self.bstart, b1) == s {
+                b1 += 1;
+            }
+            match s {
+                2 => self.factor_blocks::<2>(b0..b1),
+                3 => self.factor_blocks::<3>(b0..b1),
+                4 => self.factor_blocks::<4>(b0..b1),
+                5 => self.factor_blocks::<5>(b0..b1),
+                6 => self.factor_blocks::<6>(b0..b1),
+                7 => self.factor_blocks::<7>(b0..b1),
+                8 => self.factor_blocks::<8>(b0..b1),
+                _ => panic!("a block of {s} rows (at least 2, at most {BLOCK_MAX})"),
+            }
+            b0 = b1;
+        }
+    }
+
+    /// The pivots of the blocks `blocks`, each of S rows: `K_B = A_BB` less the corrections
+    /// of the rows before it on its diagonal, its inverse (or that of `A_BB` if `K_B` is not
+    /// positive definite), `E_B = 2 K_B - A_BB`, and the block's rows of the triangles as
+    /// they are.
+    #[inline(always)]
+    fn factor_blocks<const S: usize>(&mut self, blocks: std::ops::Range<usize>) {
+        let Workspace {
+            val,
+            lrow,
+            lsrc,
+            lcol,
+            bstart,
+            boff,
+            bpos,
+            dinv,
+            ldiag,
+            kmat,
+            kinv,
+            emat,
+            lpad,
+            upad,
+            ..
+        } = self;
+        // a missing entry reads some entry and takes 0 instead (no branch on the pattern)
+        let last = val.len().saturating_sub(1);
+        for b in blocks {
+            let (s0, o) = (bstart[b] as usize, boff[b] as usize);
+            let mut a = [[0.0f64; S]; S];
+            let pos = &bpos[o..o + S * S];
+            for p in 0..S {
+                for q in 0..S {
+                    let k = pos[p * S + q];
+                    let v = val[(k as usize).min(last)];
+                    a[p][q] = if k == u32::MAX { 0.0 } else { v };
                 }
-            };
-            let kb = &mut self.kmat[o..o + s * s];
-            for q in 0..s * s {
-                kb[q] = a_of(q);
             }
-            for p in 0..s {
-                kb[p * s + p] -= correction(&self.dinv, s0 + p);
-            }
-            let kinv = &mut self.kinv[o..o + s * s];
-            if spd_inverse(kb, s, kinv).is_none() {
-                for q in 0..s * s {
-                    kb[q] = a_of(q);
+            let kb = &mut kmat[o..o + S * S];
+            for p in 0..S {
+                for q in 0..S {
+                    kb[p * S + q] = a[p][q];
                 }
-                spd_inverse(kb, s, kinv).expect("a principal block of an SPD matrix");
             }
-            for q in 0..s * s {
-                self.emat[o + q] = 2.0 * kb[q] - a_of(q);
+            for p in 0..S {
+                kb[p * S + p] -= correction(val, lrow, lsrc, lcol, dinv, s0 + p);
             }
-            for p in 0..s {
-                self.dinv[s0 + p] = kinv[p * s + p];
-                self.ldiag[s0 + p] = kb[p * s + p];
-                self.lpad.fill_row(s0 + p, val, 1.0);
-                self.upad.fill_row(s0 + p, val, 1.0);
+            let kib = &mut kinv[o..o + S * S];
+            if spd_inverse_n::<S>(kb, kib).is_none() {
+                for p in 0..S {
+                    for q in 0..S {
+                        kb[p * S + q] = a[p][q];
+                    }
+                }
+                spd_inverse_n::<S>(kb, kib).expect("a principal block of an SPD matrix");
+            }
+            let eb = &mut emat[o..o + S * S];
+            for p in 0..S {
+                for q in 0..S {
+                    eb[p * S + q] = 2.0 * kb[p * S + q] - a[p][q];
+                }
+            }
+            for p in 0..S {
+                dinv[s0 + p] = kib[p * S + p];
+                ldiag[s0 + p] = kb[p * S + p];
+                lpad.fill_row(s0 + p, val, 1.0);
+                upad.fill_row(s0 + p, val, 1.0);
             }
         }
     }
@@ -970,7 +1037,6 @@ pub fn step_implicit(
     ws: &mut Workspace,
 ) -> Result<(f64, SolveStats)> {
     let n = d.len();
-    let lim = explicit_limit(d, pipes, kf, &mut ws.sumc);
     let new_pattern = ws.epoch != Some(epoch) || ws.dpos.len() != n || ws.perm.len() != n;
     if new_pattern {
         ws.build_pattern(d, pipes, dt, kf);
@@ -982,7 +1048,7 @@ pub fn step_implicit(
         ws.build_padded();
     }
     ws.check_blocks(n);
-    ws.assemble(d, pipes, dt, kf);
+    let lim = ws.assemble(d, pipes, dt, kf);
     ws.factor();
     let mut r = std::mem::take(&mut ws.r);
     let mut z = std::mem::take(&mut ws.z);
@@ -1019,9 +1085,8 @@ pub fn step_implicit(
     // t + (K+L)^-1 (p - E t) with t = (K+L^T)^-1 p: two triangular sweeps an iteration and
     // no product with A. x is carried directly (x += alpha*t). r holds the split residual
     // (K+L)^-1 (b - A x); the residual the tolerance is on, b - A x = (K+L) r, is formed
-    // when the split one says it may be near.
-    let true_rr = |ws: &Workspace, r: &[f64], y: &mut [f64]| -> f64 {
-        ws.apply_k(r, y);
+    // when the split one says it may be near. `kr` is `K r` (which CG's step needs as well).
+    let true_rr = |ws: &Workspace, r: &[f64], kr: &[f64]| -> f64 {
         let ns = ws.nsingle as usize;
         let mut acc = [0.0f64; 4];
         for i in 0..n {
@@ -1029,7 +1094,7 @@ pub fn step_implicit(
             let v = if i < ns {
                 ws.ldiag[i] * (r[i] + ws.lpad.row_dot(i, r))
             } else {
-                y[i] + ws.lpad.row_dot(i, r)
+                kr[i] + ws.lpad.row_dot(i, r)
             };
             acc[i % 4] += v * v;
         }
@@ -1054,7 +1119,8 @@ pub fn step_implicit(
     let bnorm2 = dot(&b, &b);
     let target = tol * tol * bnorm2;
     let mut rs = dot(&r, &r);
-    let mut rr = true_rr(ws, &r, &mut y);
+    let mut rz = ws.apply_k(&r, &mut z);
+    let mut rr = true_rr(ws, &r, &z);
     // the ratio of the true to the split residual at the last check
     let mut ratio = if rs > 0.0 { rr / rs } else { 1.0 };
     // the true residual is formed once the split one, scaled by that ratio, is within
@@ -1065,7 +1131,6 @@ pub fn step_implicit(
     let mut iters = 0u32;
     let mut failure = None;
     if rr > target && bnorm2 > 0.0 {
-        let mut rz = ws.apply_k(&r, &mut z);
         pv.copy_from_slice(&z);
         // CG's next direction `z + beta*pv`, formed in the next operator's sweep
         let mut beta = None;
@@ -1087,8 +1152,9 @@ pub fn step_implicit(
             }
             let alpha = rz / pap;
             rs = cg_update(&mut x, &mut r, &t, &ap, alpha);
+            let rz_new = ws.apply_k(&r, &mut z);
             if rs * ratio <= CHECK_BAND * target {
-                rr = true_rr(ws, &r, &mut y);
+                rr = true_rr(ws, &r, &z);
                 ratio = if rs > 0.0 { rr / rs } else { 1.0 };
                 if rr <= target {
                     break;
@@ -1101,7 +1167,6 @@ pub fn step_implicit(
                 ));
                 break;
             }
-            let rz_new = ws.apply_k(&r, &mut z);
             beta = Some(rz_new / rz);
             rz = rz_new;
         }
