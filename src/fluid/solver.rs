@@ -1406,14 +1406,26 @@ mod tests {
         }
         d.update_pressures(0.0, kf);
         let dt = 3e-7;
-        let x = dense_step(&d, &pipes, dt, kf);
         let mut ws = Workspace::default();
-        let before: f64 = d.excess.iter().sum();
-        let (drained, st) =
-            step_implicit(&mut d, &pipes, dt, 0.0, kf, 1e-13, 500, 0, &mut ws).unwrap();
+        let st = step_matches_dense(&mut d, &pipes, dt, kf, 1e-4 * dt, &mut ws);
         assert!(st.iterations > 1);
+    }
+
+    /// One implicit step to 1e-13 gives the dense solution (1e-9 of its largest pressure)
+    /// and closes the fluid balance with `added` from the sources.
+    fn step_matches_dense(
+        d: &mut Domains,
+        pipes: &[Pipe],
+        dt: f64,
+        kf: f64,
+        added: f64,
+        ws: &mut Workspace,
+    ) -> SolveStats {
+        let x = dense_step(d, pipes, dt, kf);
+        let before: f64 = d.excess.iter().sum();
+        let (drained, st) = step_implicit(d, pipes, dt, 0.0, kf, 1e-13, 500, 0, ws).unwrap();
         let scale = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        for k in 0..n {
+        for k in 0..d.len() {
             // the pressure after the step is the solved one (the flows it implies change each
             // content so that p = Kf*(M/V - 1) gives it back), drained domains at p0
             assert!(
@@ -1423,10 +1435,10 @@ mod tests {
                 x[k]
             );
         }
-        // fluid balance: what the source added is stored or drained
+        // fluid balance: what the sources added is stored or drained
         let after: f64 = d.excess.iter().sum();
-        let added = 1e-4 * dt;
         assert!(((after - before) + drained - added).abs() <= 1e-12 * added.max(before.abs()));
+        st
     }
 
     /// The backward Euler step solved densely (partial pivoting): `(V/Kf) x + dt sum C (x -
@@ -1525,21 +1537,7 @@ mod tests {
         let x = dense_step(&d, &pipes, dt, kf);
         let scale = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         let mut ws = Workspace::default();
-        let mut e = d.clone();
-        let before: f64 = e.excess.iter().sum();
-        let (drained, st) =
-            step_implicit(&mut e, &pipes, dt, 0.0, kf, 1e-13, 500, 0, &mut ws).unwrap();
-        for k in 0..n {
-            assert!(
-                (e.pressure[k] - x[k]).abs() <= 1e-9 * scale,
-                "domain {k}: {} against {}",
-                e.pressure[k],
-                x[k]
-            );
-        }
-        let after: f64 = e.excess.iter().sum();
-        let added = 5e-7 * dt;
-        assert!(((after - before) + drained - added).abs() <= 1e-12 * added.max(before.abs()));
+        let st = step_matches_dense(&mut d.clone(), &pipes, dt, kf, 5e-7 * dt, &mut ws);
         // the blocks: every ring is in blocks of at most BLOCK_MAX, the 13 split in two
         let sizes: Vec<u32> = ws.bstart.windows(2).map(|w| w[1] - w[0]).collect();
         assert!(
