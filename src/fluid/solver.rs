@@ -870,32 +870,29 @@ impl Workspace {
     /// `out = K v` (the pivots: the single rows' and the blocks'), and `v . out` summed as
     /// [`dot`].
     fn apply_k(&self, v: &[f64], out: &mut [f64]) -> f64 {
+        self.apply_diagonal(&self.ldiag, &self.kmat, v, out);
         let n = self.ldiag.len();
-        assert!(v.len() >= n && out.len() >= n);
-        for i in 0..self.nsingle as usize {
-            out[i] = self.ldiag[i] * v[i];
-        }
-        for (b, win) in self.bstart.windows(2).enumerate() {
-            let (s0, s1) = (win[0] as usize, win[1] as usize);
-            let s = s1 - s0;
-            let o = self.boff[b] as usize;
-            block_mv(&self.kmat[o..o + s * s], s, &v[s0..s1], &mut out[s0..s1]);
-        }
         dot(&v[..n], &out[..n])
     }
 
     /// `out = E v` with `E = 2K - (A's diagonal blocks)`.
     fn apply_e(&self, v: &[f64], out: &mut [f64]) {
+        self.apply_diagonal(&self.ediag, &self.emat, v, out);
+    }
+
+    /// `out = D v` for a block-diagonal D given by the single rows' `diag` and the blocks'
+    /// dense `mats`.
+    fn apply_diagonal(&self, diag: &[f64], mats: &[f64], v: &[f64], out: &mut [f64]) {
         let n = self.ldiag.len();
         assert!(v.len() >= n && out.len() >= n);
         for i in 0..self.nsingle as usize {
-            out[i] = self.ediag[i] * v[i];
+            out[i] = diag[i] * v[i];
         }
         for (b, win) in self.bstart.windows(2).enumerate() {
             let (s0, s1) = (win[0] as usize, win[1] as usize);
             let s = s1 - s0;
             let o = self.boff[b] as usize;
-            block_mv(&self.emat[o..o + s * s], s, &v[s0..s1], &mut out[s0..s1]);
+            block_mv(&mats[o..o + s * s], s, &v[s0..s1], &mut out[s0..s1]);
         }
     }
 }
