@@ -226,8 +226,8 @@ const STRONG: f64 = 10.0;
 /// group of domains joined by pipes far more conductive than their storage (the pores
 /// between grains that do not touch, and which the tight matrix around them barely drains)
 /// is a nearly singular Laplacian that a scalar incomplete factor approximates badly; with
-/// the groups inverted exactly CG takes about 3 iterations a solve where it took 10-35, and
-/// about as many at any step length (docs/fluid.md, "Pressure update").
+/// the groups inverted exactly CG takes about 3 iterations a solve where it took 10-90 (the more
+/// the longer the step), and about as many at any step length (docs/fluid.md, "Pressure update").
 #[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct Workspace {
     /// Structure epoch the pattern was built for.
