@@ -235,8 +235,8 @@ pub struct Workspace {
     /// The solve's order: `perm[i]` is the domain solved i-th, `iperm` its inverse.
     perm: Vec<u32>,
     iperm: Vec<u32>,
-    /// Rows `0..nsingle` are blocks of one; then the blocks `bstart[k]..bstart[k + 1]`.
-    nsingle: u32,
+    /// The rows of the blocks, `bstart[k]..bstart[k + 1]`; the rows before `bstart[0]` are
+    /// single (see [`Self::nsingle`]), and the last entry is the number of rows.
     bstart: Vec<u32>,
     /// For each block, row by row, the positions in `val` of its dense entries
     /// (`u32::MAX` where the pattern has none), and the offset of each block's entries.
@@ -252,15 +252,14 @@ pub struct Workspace {
     ppos: Vec<(u32, u32)>,
     val: Vec<f64>,
     /// The preconditioner's triangles: A's strictly lower part outside the diagonal blocks
-    /// (columns < i) and the pivots K of the single rows.
+    /// (columns < i) and the pivots K of the single rows (one entry a row; the block rows'
+    /// pivots are in `kmat`).
     lrow: Vec<u32>,
     lcol: Vec<u32>,
     ldiag: Vec<f64>,
-    /// 1/ldiag of the single rows (the sweeps multiply instead of divide), `2*k_i - a_ii`
-    /// (the diagonal of the Eisenstat form), and for every row the diagonal of K^-1:
-    /// recomputed with the pivots at every step.
-    #[serde(skip)]
-    ldinv: Vec<f64>,
+    /// `2*k_i - a_ii` of the single rows (the diagonal of the Eisenstat form), and for every
+    /// row the diagonal of K^-1 (for the single rows 1/k_i, which the sweeps multiply by
+    /// instead of dividing): recomputed with the pivots at every step.
     #[serde(skip)]
     ediag: Vec<f64>,
     #[serde(skip)]
@@ -302,6 +301,8 @@ pub struct Workspace {
     w: Vec<f64>,
     #[serde(skip)]
     y: Vec<f64>,
+    /// Each domain's sum of conductances (recomputed at every step).
+    #[serde(skip)]
     sumc: Vec<f64>,
     /// Pressures before the last implicit step (same structure), for the warm start.
     prev: Vec<f64>,
@@ -460,13 +461,13 @@ impl Workspace {
         for (i, &dm) in self.perm.iter().enumerate() {
             self.iperm[dm as usize] = i as u32;
         }
-        self.nsingle = self
+        let nsingle = self
             .perm
             .iter()
             .take_while(|&&dm| size[groups[dm as usize] as usize] == 1)
-            .count() as u32;
+            .count();
         self.bstart.clear();
-        let mut i = self.nsingle as usize;
+        let mut i = nsingle;
         while i < n {
             self.bstart.push(i as u32);
             i += size[groups[self.perm[i] as usize] as usize] as usize;
@@ -479,7 +480,7 @@ impl Workspace {
         self.build_blocks(d, pipes, dt, kf);
         // the block of each row in the solve's order (the single rows each their own)
         let mut blk = vec![0u32; n];
-        for i in 0..self.nsingle as usize {
+        for i in 0..self.nsingle() {
             blk[i] = i as u32;
         }
         for (k, w) in self.bstart.windows(2).enumerate() {
@@ -635,7 +636,6 @@ impl Workspace {
     /// pivot is known.
     fn factor(&mut self) {
         let n = self.ldiag.len();
-        self.ldinv.resize(n, 0.0);
         self.ediag.resize(n, 0.0);
         self.dinv.resize(n, 0.0);
         let dense = self.bpos.len();
@@ -645,13 +645,12 @@ impl Workspace {
         assert!(self.lpad.is_for(n) && self.upad.is_for(n));
         let (val, lrow, lsrc, lcol, dpos) =
             (&self.val, &self.lrow, &self.lsrc, &self.lcol, &self.dpos);
-        for i in 0..self.nsingle as usize {
+        for i in 0..self.nsingle() {
             let aii = val[dpos[i] as usize];
             let piv = aii - correction(val, lrow, lsrc, lcol, &self.dinv, i);
             let k = if piv > 0.0 { piv } else { aii };
             let kinv = 1.0 / k;
             self.ldiag[i] = k;
-            self.ldinv[i] = kinv;
             self.dinv[i] = kinv;
             self.ediag[i] = 2.0 * k - aii;
             self.lpad.fill_row(i, val, kinv);
@@ -696,7 +695,6 @@ impl Workspace {
             boff,
             bpos,
             dinv,
-            ldiag,
             kmat,
             kinv,
             emat,
@@ -743,7 +741,6 @@ impl Workspace {
             }
             for p in 0..S {
                 dinv[s0 + p] = kib[p * S + p];
-                ldiag[s0 + p] = kb[p * S + p];
                 lpad.fill_row(s0 + p, val, 1.0);
                 upad.fill_row(s0 + p, val, 1.0);
             }
@@ -764,31 +761,41 @@ impl Workspace {
         self.upad.check(n);
     }
 
+    /// The number of single rows (those before the first block).
+    fn nsingle(&self) -> usize {
+        self.bstart.first().map_or(0, |&s| s as usize)
+    }
+
     fn check_blocks(&self, n: usize) {
-        assert!(self.nsingle as usize <= n && self.ldiag.len() == n);
-        assert!(self.bstart.first().is_none_or(|&s| s == self.nsingle));
-        assert!(self.bstart.last().is_none_or(|&e| e as usize == n));
-        assert!(self.bstart.is_empty() || self.bstart.len() == self.boff.len() + 1);
+        assert!(self.nsingle() <= n && self.ldiag.len() == n);
+        assert!(self.bstart.last() == Some(&(n as u32)));
+        assert!(self.bstart.len() == self.boff.len() + 1);
         assert!(self
             .bstart
             .windows(2)
             .all(|w| w[0] < w[1] && (w[1] - w[0]) as usize <= BLOCK_MAX));
-        assert!(self.bstart.len() > 1 || self.nsingle as usize == n);
+    }
+
+    /// The diagonal blocks, each as (its first row, its size, the offset of its dense
+    /// entries).
+    fn blocks(&self) -> impl DoubleEndedIterator<Item = (usize, usize, usize)> + '_ {
+        self.bstart
+            .windows(2)
+            .zip(&self.boff)
+            .map(|(w, &o)| (w[0] as usize, (w[1] - w[0]) as usize, o as usize))
     }
 
     /// `u = (K + L)^-1 w`. The single rows are stored divided by their pivot, so that
     /// `u_i = w_i/k_i - sum_j (a_ij/k_i)*u_j` has no division after the sum; a block's rows
     /// gather the solved rows before it, then K_B^-1 solves the block.
     fn forward(&self, w: &[f64], u: &mut [f64], y: &mut [f64]) {
-        let n = self.ldinv.len();
+        let n = self.ldiag.len();
         assert!(self.lpad.is_for(n) && w.len() >= n && u.len() >= n && y.len() >= n);
-        for i in 0..self.nsingle as usize {
-            u[i] = self.lpad.tri_row(i, w[i] * self.ldinv[i], u);
+        for i in 0..self.nsingle() {
+            u[i] = self.lpad.tri_row(i, w[i] * self.dinv[i], u);
         }
-        for (b, win) in self.bstart.windows(2).enumerate() {
-            let (s0, s1) = (win[0] as usize, win[1] as usize);
-            let s = s1 - s0;
-            let o = self.boff[b] as usize;
+        for (s0, s, o) in self.blocks() {
+            let s1 = s0 + s;
             for i in s0..s1 {
                 y[i] = self.lpad.tri_row(i, w[i], u);
             }
@@ -811,17 +818,15 @@ impl Workspace {
         q: &mut [f64],
         y: &mut [f64],
     ) -> f64 {
-        let n = self.ldinv.len();
+        let n = self.ldiag.len();
         assert!(self.lpad.is_for(n) && self.upad.is_for(n));
         assert!(p.len() >= n && t.len() >= n && w.len() >= n && q.len() >= n && y.len() >= n);
-        let ns = self.nsingle as usize;
+        let ns = self.nsingle();
         if let Some((z, _)) = update {
             assert!(z.len() >= n);
         }
-        for (b, win) in self.bstart.windows(2).enumerate().rev() {
-            let (s0, s1) = (win[0] as usize, win[1] as usize);
-            let s = s1 - s0;
-            let o = self.boff[b] as usize;
+        for (s0, s, o) in self.blocks().rev() {
+            let s1 = s0 + s;
             for i in s0..s1 {
                 if let Some((z, beta)) = update {
                     p[i] = z[i] + beta * p[i];
@@ -837,25 +842,23 @@ impl Workspace {
         if let Some((z, beta)) = update {
             for i in (0..ns).rev() {
                 p[i] = z[i] + beta * p[i];
-                t[i] = self.upad.tri_row(i, p[i] * self.ldinv[i], t);
+                t[i] = self.upad.tri_row(i, p[i] * self.dinv[i], t);
                 w[i] = p[i] - self.ediag[i] * t[i];
             }
         } else {
             for i in (0..ns).rev() {
-                t[i] = self.upad.tri_row(i, p[i] * self.ldinv[i], t);
+                t[i] = self.upad.tri_row(i, p[i] * self.dinv[i], t);
                 w[i] = p[i] - self.ediag[i] * t[i];
             }
         }
         let mut acc = [0.0f64; 4];
         for i in 0..ns {
-            w[i] = self.lpad.tri_row(i, w[i] * self.ldinv[i], w);
+            w[i] = self.lpad.tri_row(i, w[i] * self.dinv[i], w);
             q[i] = w[i] + t[i];
             acc[i % 4] += p[i] * q[i];
         }
-        for (b, win) in self.bstart.windows(2).enumerate() {
-            let (s0, s1) = (win[0] as usize, win[1] as usize);
-            let s = s1 - s0;
-            let o = self.boff[b] as usize;
+        for (s0, s, o) in self.blocks() {
+            let s1 = s0 + s;
             for i in s0..s1 {
                 y[i] = self.lpad.tri_row(i, w[i], w);
             }
@@ -886,13 +889,11 @@ impl Workspace {
     fn apply_diagonal(&self, diag: &[f64], mats: &[f64], v: &[f64], out: &mut [f64]) {
         let n = self.ldiag.len();
         assert!(v.len() >= n && out.len() >= n);
-        for i in 0..self.nsingle as usize {
+        for i in 0..self.nsingle() {
             out[i] = diag[i] * v[i];
         }
-        for (b, win) in self.bstart.windows(2).enumerate() {
-            let (s0, s1) = (win[0] as usize, win[1] as usize);
-            let s = s1 - s0;
-            let o = self.boff[b] as usize;
+        for (s0, s, o) in self.blocks() {
+            let s1 = s0 + s;
             block_mv(&mats[o..o + s * s], s, &v[s0..s1], &mut out[s0..s1]);
         }
     }
@@ -1041,11 +1042,12 @@ pub fn step_implicit(
         ws.epoch = Some(epoch);
         ws.prev.clear();
     }
-    // the padded layouts follow the pattern (and are rebuilt after a restore: not serialised)
+    // the padded layouts follow the pattern (and are rebuilt after a restore: not serialised),
+    // and the blocks are checked with them (they change only with the pattern or a restore)
     if new_pattern || !ws.lpad.is_for(n) || !ws.upad.is_for(n) {
         ws.build_padded();
+        ws.check_blocks(n);
     }
-    ws.check_blocks(n);
     let lim = ws.assemble(d, pipes, dt, kf);
     ws.factor();
     let mut r = std::mem::take(&mut ws.r);
@@ -1085,7 +1087,7 @@ pub fn step_implicit(
     // (K+L)^-1 (b - A x); the residual the tolerance is on, b - A x = (K+L) r, is formed
     // when the split one says it may be near. `kr` is `K r` (which CG's step needs as well).
     let true_rr = |ws: &Workspace, r: &[f64], kr: &[f64]| -> f64 {
-        let ns = ws.nsingle as usize;
+        let ns = ws.nsingle();
         let mut acc = [0.0f64; 4];
         for i in 0..n {
             // the single rows are stored divided by their pivot
@@ -1101,7 +1103,7 @@ pub fn step_implicit(
     // r = (K+L)^-1 (b - (K+L^T) x + E x) - x
     ws.apply_k(&x, &mut t);
     ws.apply_e(&x, &mut ap);
-    let ns = ws.nsingle as usize;
+    let ns = ws.nsingle();
     for i in 0..n {
         let kx = if i < ns {
             ws.ldiag[i] * (x[i] + ws.upad.row_dot(i, &x))
