@@ -779,11 +779,20 @@ const PAIR_BLOCK: usize = 8;
 /// The pair geometry of up to [`PAIR_BLOCK`] pairs: each pair's two contact points, its
 /// direction angle (first particle toward the second, then back) and its lens area. The
 /// positions and radii are gathered first, so that the arithmetic runs on fixed-size lanes
-/// with no branch (AVX2 where the processor has it: the same IEEE operations in the same
-/// order on every lane, so the same bits as the scalar path, and no FMA).
+/// with no branch (AVX-512 or AVX2 where the processor has it: the same IEEE operations in
+/// the same order on every lane, so the same bits as the scalar path, and no FMA).
 fn pair_block(a: PairArgs) {
     #[cfg(target_arch = "x86_64")]
     {
+        if std::is_x86_feature_detected!("avx512f")
+            && std::is_x86_feature_detected!("avx512dq")
+            && std::is_x86_feature_detected!("avx512vl")
+        {
+            // SAFETY: the processor has these AVX-512 subsets (checked just above), and with
+            // them AVX2
+            unsafe { pair_block_avx512(a) };
+            return;
+        }
         if std::is_x86_feature_detected!("avx2") {
             // SAFETY: the processor has AVX2 (checked just above)
             unsafe { pair_block_avx2(a) };
@@ -802,6 +811,16 @@ struct PairArgs<'a> {
     hp: &'a mut [Vec2],
     hd: &'a mut [f64],
     lens: &'a mut [f64],
+}
+
+/// The eight lanes in one 512-bit register. Measured on an AMD Zen 5 (2026-12-25, side by
+/// side, `hbsfrac run --t-max 1e-3 --threads 1`): the pore-network stage 10-14 % shorter than
+/// with AVX2, the same bits. (The contact laws' blocks gained nothing from AVX-512 there, and
+/// the Hooke block lost 9-12 % on an Intel machine, so they stay on AVX2.)
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2")]
+unsafe fn pair_block_avx512(a: PairArgs) {
+    pair_block_lanes(a);
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -1072,10 +1091,21 @@ mod tests {
         let (mut hp, mut hd, mut lens) =
             (vec![Vec2::ZERO; 2 * np], vec![0.0; 2 * np], vec![0.0; np]);
         let (mut hp2, mut hd2, mut lens2) = (hp.clone(), hd.clone(), lens.clone());
-        // the dispatched blocks (AVX2 where the processor has it) and the plain lanes
-        let kernels: [(fn(PairArgs), _, _, _); 2] = [
+        let (mut hp3, mut hd3, mut lens3) = (hp.clone(), hd.clone(), lens.clone());
+        // the dispatched blocks (AVX-512 or AVX2 where the processor has it), the plain lanes
+        // and, where the processor has AVX2, the AVX2 blocks (which the dispatch passes over
+        // where it has AVX-512 too)
+        #[allow(unused_mut)]
+        let mut third: fn(PairArgs) = |a| pair_block_lanes(a);
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor has AVX2 (checked just above)
+            third = |a| unsafe { pair_block_avx2(a) };
+        }
+        let kernels: [(fn(PairArgs), _, _, _); 3] = [
             (pair_block, &mut hp, &mut hd, &mut lens),
             (|a| pair_block_lanes(a), &mut hp2, &mut hd2, &mut lens2),
+            (third, &mut hp3, &mut hd3, &mut lens3),
         ];
         for (kernel, hp, hd, lens) in kernels {
             for (k, c) in pairs.chunks(PAIR_BLOCK).enumerate() {
@@ -1096,9 +1126,11 @@ mod tests {
                 .flat_map(|p| [p.x.to_bits(), p.y.to_bits()])
                 .collect::<Vec<_>>()
         };
-        assert_eq!(pbits(&hp), pbits(&hp2));
-        assert_eq!(bits(&hd), bits(&hd2));
-        assert_eq!(bits(&lens), bits(&lens2));
+        for (hp2, hd2, lens2) in [(&hp2, &hd2, &lens2), (&hp3, &hd3, &lens3)] {
+            assert_eq!(pbits(&hp), pbits(hp2));
+            assert_eq!(bits(&hd), bits(hd2));
+            assert_eq!(bits(&lens), bits(lens2));
+        }
         for (k, &(i, j)) in pairs.iter().enumerate() {
             let (i, j) = (i as usize, j as usize);
             let d = pos[j] - pos[i];
