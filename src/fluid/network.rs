@@ -987,10 +987,27 @@ pub fn geometry(w: &World, t: &Topology, floor: f64, g: &mut Geometry, volume: &
                 let mut sectors = 0.0;
                 let mut wl = [0.0; 4];
                 for (m, (e, h)) in t.entries[s0..s1].iter().zip(&t.halves[s0..s1]).enumerate() {
+                    let chord = &mut chords[s0 - base + m];
+                    if let (Vert::Particle(i), Vert::Particle(j), [h0, h1]) = (e.v, e.next, *h) {
+                        if h0 != NONE && h1 != NONE {
+                            // between two particles (most entries): the general case below
+                            // with its particle branches taken, operation for operation
+                            let (i, h0, h1) = (i as usize, h0 as usize, h1 as usize);
+                            area2 += pos[i].cross(pos[j as usize]);
+                            *chord = hpt[h1] - hpt[h0];
+                            let r = rad[i];
+                            let mut th = hdir[h0] - hdir[h1];
+                            if th <= 0.0 {
+                                th += 2.0 * std::f64::consts::PI;
+                            }
+                            sectors += 0.5 * th * r * r;
+                            sectors -= 0.5 * plens[h1 / 2];
+                            continue;
+                        }
+                    }
                     let pv = e.v.pos(w);
                     let pn = e.next.pos(w);
                     area2 += pv.cross(pn);
-                    let chord = &mut chords[s0 - base + m];
                     if let Vert::Particle(i) = e.v {
                         *chord = point(i, e.next, h[1]) - point(i, e.prev, h[0]);
                         let r = w.p.radius[i as usize];
