@@ -329,19 +329,41 @@ fn edge_change_detection_agrees_with_rebuilding_the_set() {
     let mut no_wall = same.clone();
     no_wall.pw.pop();
     variants.push(no_wall);
-    let mut changes = 0;
-    for prev in &variants {
-        let rebuilt = select_edges(&w, prev, gap_off) != *prev;
-        assert_eq!(edges_changed(&w, prev, gap_off), rebuilt);
-        changes += rebuilt as usize;
+    // a pair before every contact's key, and pairs about the middle of the contacts (where
+    // two threads cut them)
+    let mut first = same.clone();
+    first.pp.insert(0, (0, 0));
+    variants.push(first);
+    let mid = w.contacts[w.contacts.len() / 2].clone();
+    let k = same.pp.partition_point(|&p| p < (mid.i, mid.j));
+    for at in [k.saturating_sub(1), k, (k + 1).min(same.pp.len() - 1)] {
+        let mut v = same.clone();
+        v.pp.remove(at);
+        variants.push(v);
     }
-    assert!(!edges_changed(
-        &w,
-        &select_edges(&w, &same, gap_off),
-        gap_off
-    ));
-    assert!(
-        changes >= 5,
-        "only {changes} of the variants changed the set"
-    );
+    let mut moved = same.clone();
+    moved.pp[k] = (mid.i, mid.j + 1_000_000);
+    moved.pp.sort_unstable();
+    variants.push(moved);
+    // one thread with no team (through rayon, one part), and the team of two threads
+    let mut w2 = w.clone();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    pool.install(|| w2.ensure_team());
+    assert_eq!(w2.team().map(|t| t.size()), Some(2));
+    for w in [&w, &w2] {
+        let mut changes = 0;
+        for prev in &variants {
+            let rebuilt = select_edges(w, prev, gap_off) != *prev;
+            assert_eq!(edges_changed(w, prev, gap_off), rebuilt);
+            changes += rebuilt as usize;
+        }
+        assert!(!edges_changed(w, &select_edges(w, &same, gap_off), gap_off));
+        assert!(
+            changes >= 10,
+            "only {changes} of the variants changed the set"
+        );
+    }
 }

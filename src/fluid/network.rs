@@ -17,7 +17,7 @@
 //! (the integral of p*n over the arc facing the domain); wall pieces carry p times their
 //! length onto the wall.
 
-use crate::engine::team::{for_ranges, SharedSlice};
+use crate::engine::team::{for_ranges, map_parts, ranges, SharedSlice};
 use crate::engine::World;
 use crate::math::{atan2, Vec2};
 use crate::model::{Axis, Model};
@@ -93,19 +93,49 @@ pub fn select_edges(w: &World, prev: &EdgeSet, gap_off: f64) -> EdgeSet {
 
 /// Whether [`select_edges`] would give a set other than `prev`, found without building it:
 /// the pairs it would select are compared with `prev`'s in order as they come, so a cycle
-/// whose set has not changed (nearly every cycle) allocates nothing.
+/// whose set has not changed (nearly every cycle) allocates nothing. On the world's team
+/// the contacts are cut into one stretch a thread: the contacts and `prev`'s pairs are both
+/// in (i, j) order, so a stretch's selected pairs must be exactly `prev`'s pairs from its
+/// first contact's key to the next stretch's (from the first pair, and to the last, at the
+/// ends), and the set is unchanged if and only if every stretch finds its own.
 pub fn edges_changed(w: &World, prev: &EdgeSet, gap_off: f64) -> bool {
-    let mut k = 0;
-    for c in &w.contacts {
-        if pair_selected(w, c, prev, gap_off) {
-            if prev.pp.get(k) != Some(&(c.i, c.j)) {
-                return true;
-            }
-            k += 1;
+    let cs = &w.contacts;
+    let n = cs.len();
+    let cuts = ranges(w.team(), n, 1, EDGE_CHUNK);
+    // the position in prev's pairs of the first pair at or after contact k's key (past the
+    // last contact: the end)
+    let from = |k: usize| {
+        if k >= n {
+            prev.pp.len()
+        } else {
+            prev.pp.partition_point(|&p| p < (cs[k].i, cs[k].j))
         }
-    }
-    k != prev.pp.len() || wall_edges(w, prev, gap_off) != prev.pw
+    };
+    let changed = map_parts(w.team(), cuts.len(), |s| {
+        let r = cuts[s].clone();
+        let mut k = if s == 0 { 0 } else { from(r.start) };
+        let end = if s + 1 == cuts.len() {
+            prev.pp.len()
+        } else {
+            from(r.end)
+        };
+        for c in &cs[r] {
+            if pair_selected(w, c, prev, gap_off) {
+                if k >= end || prev.pp[k] != (c.i, c.j) {
+                    return true;
+                }
+                k += 1;
+            }
+        }
+        k != end
+    });
+    cuts.is_empty() && !prev.pp.is_empty()
+        || changed.contains(&true)
+        || wall_edges(w, prev, gap_off) != prev.pw
 }
+
+/// Contacts a part of [`edges_changed`] without a team (through rayon).
+const EDGE_CHUNK: usize = 4096;
 
 /// Whether pair contact `c` bounds domains (see [`select_edges`]). Whether the pair was in
 /// the last set is looked up only for the few unbonded pairs inside the hysteresis band.
