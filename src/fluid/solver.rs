@@ -332,15 +332,7 @@ fn block_mv(m: &[f64], s: usize, x: &[f64], out: &mut [f64]) {
         6 => mv::<6>(m, x, out),
         7 => mv::<7>(m, x, out),
         8 => mv::<8>(m, x, out),
-        _ => {
-            for p in 0..s {
-                let mut acc = 0.0;
-                for q in 0..s {
-                    acc += m[p * s + q] * x[q];
-                }
-                out[p] = acc;
-            }
-        }
+        _ => panic!("a block of {s} rows (at least 2, at most {BLOCK_MAX})"),
     }
 }
 
@@ -616,9 +608,7 @@ impl Workspace {
             self.val[self.dpos[self.iperm[k] as usize] as usize] = if d.drained[k] {
                 1.0
             } else {
-                if sc > 0.0 {
-                    lim = lim.min(d.volume[k] / (kf * sc));
-                }
+                lim = lim.min(domain_limit(d.volume[k], kf, sc));
                 d.volume[k] / kf + dt * sc
             };
         }
@@ -773,7 +763,7 @@ impl Workspace {
         assert!(self
             .bstart
             .windows(2)
-            .all(|w| w[0] < w[1] && (w[1] - w[0]) as usize <= BLOCK_MAX));
+            .all(|w| (2..=BLOCK_MAX as u32).contains(&(w[1].saturating_sub(w[0])))));
     }
 
     /// The diagonal blocks, each as (its first row, its size, the offset of its dense
@@ -944,11 +934,21 @@ pub fn explicit_limit(d: &Domains, pipes: &[Pipe], kf: f64, sumc: &mut Vec<f64>)
     }
     let mut lim = f64::INFINITY;
     for k in 0..d.len() {
-        if !d.drained[k] && sumc[k] > 0.0 {
-            lim = lim.min(d.volume[k] / (kf * sumc[k]));
+        if !d.drained[k] {
+            lim = lim.min(domain_limit(d.volume[k], kf, sumc[k]));
         }
     }
     lim
+}
+
+/// A free domain's forward-Euler limit `V/(Kf*sum C)` (infinite without a conductance).
+#[inline(always)]
+fn domain_limit(volume: f64, kf: f64, sumc: f64) -> f64 {
+    if sumc > 0.0 {
+        volume / (kf * sumc)
+    } else {
+        f64::INFINITY
+    }
 }
 
 /// Apply the flows of `pipes` at pressures `p` over `dt` to the contents; returns the
