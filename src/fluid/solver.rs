@@ -211,6 +211,17 @@ const L_SLOTS: usize = 3;
 /// Largest diagonal block of the preconditioner.
 const BLOCK_MAX: usize = 8;
 
+/// Steps of one network structure that share the D-ILU pivots: the pivots (the single
+/// rows' `k_i` and the blocks' `K_B` and their inverses, the sequential part of the factor)
+/// are computed afresh every PIVOT_STEPS-th step, while the triangles and
+/// `E = 2K - (A's diagonal blocks)` are taken from the current matrix at every step. The
+/// Eisenstat form holds for any positive definite K, and the solve stops on the true
+/// residual, so the kept pivots change only the iterations, not the accuracy: on the main
+/// job's first 2 ms, 2.985 iterations a solve with fresh pivots at every step, 2.982 at 8,
+/// 3.013 at 32, 4.40 with them never recomputed (docs/performance.md). A solve that does
+/// not converge with kept pivots is solved again with fresh ones.
+const PIVOT_STEPS: u32 = 8;
+
 /// A pipe puts its two domains into one diagonal block of the preconditioner when its
 /// `dt*C` exceeds this times the smaller of their storages `V/Kf` (largest first, while the
 /// block stays within [`BLOCK_MAX`]).
@@ -257,20 +268,21 @@ pub struct Workspace {
     lrow: Vec<u32>,
     lcol: Vec<u32>,
     ldiag: Vec<f64>,
-    /// `2*k_i - a_ii` of the single rows (the diagonal of the Eisenstat form), and for every
-    /// row the diagonal of K^-1 (for the single rows 1/k_i, which the sweeps multiply by
-    /// instead of dividing): recomputed with the pivots at every step.
+    /// `2*k_i - a_ii` of the single rows (the diagonal of the Eisenstat form, from the
+    /// current matrix at every step), and for every row the diagonal of K^-1 (for the
+    /// single rows 1/k_i, which the sweeps multiply by instead of dividing: kept with the
+    /// pivots).
     #[serde(skip)]
     ediag: Vec<f64>,
-    #[serde(skip)]
     dinv: Vec<f64>,
-    /// The blocks' pivots K_B, their inverses and `E_B = 2 K_B - A_BB` (dense, by `boff`).
-    #[serde(skip)]
+    /// The blocks' pivots K_B and their inverses (kept with the pivots), and
+    /// `E_B = 2 K_B - A_BB` (from the current matrix at every step); dense, by `boff`.
     kmat: Vec<f64>,
-    #[serde(skip)]
     kinv: Vec<f64>,
     #[serde(skip)]
     emat: Vec<f64>,
+    /// Steps solved with the present pivots (0: none yet); see [`PIVOT_STEPS`].
+    pivot_age: u32,
     /// For each strictly-lower entry of L, its position in `val`.
     lsrc: Vec<u32>,
     /// The strictly upper part of L^T by rows (CSR; `usrc` its positions in `val`), so that
@@ -623,8 +635,10 @@ impl Workspace {
     /// definite matrix), which keeps M positive definite. M has A's diagonal blocks and
     /// A's triangles outside them, which the Eisenstat form of the iteration needs. Each
     /// single row of the padded triangles is filled, divided by its pivot, as soon as the
-    /// pivot is known.
-    fn factor(&mut self) {
+    /// pivot is known. With `fresh` false the pivots (and their inverses) are those of an
+    /// earlier step of the structure ([`PIVOT_STEPS`]), and only E and the triangles are
+    /// taken from the current matrix.
+    fn factor(&mut self, fresh: bool) {
         let n = self.ldiag.len();
         self.ediag.resize(n, 0.0);
         self.dinv.resize(n, 0.0);
@@ -637,9 +651,13 @@ impl Workspace {
             (&self.val, &self.lrow, &self.lsrc, &self.lcol, &self.dpos);
         for i in 0..self.nsingle() {
             let aii = val[dpos[i] as usize];
-            let piv = aii - correction(val, lrow, lsrc, lcol, &self.dinv, i);
-            let k = if piv > 0.0 { piv } else { aii };
-            let kinv = 1.0 / k;
+            let (k, kinv) = if fresh {
+                let piv = aii - correction(val, lrow, lsrc, lcol, &self.dinv, i);
+                let k = if piv > 0.0 { piv } else { aii };
+                (k, 1.0 / k)
+            } else {
+                (self.ldiag[i], self.dinv[i])
+            };
             self.ldiag[i] = k;
             self.dinv[i] = kinv;
             self.ediag[i] = 2.0 * k - aii;
@@ -657,13 +675,13 @@ impl Workspace {
                 b1 += 1;
             }
             match s {
-                2 => self.factor_blocks::<2>(b0..b1),
-                3 => self.factor_blocks::<3>(b0..b1),
-                4 => self.factor_blocks::<4>(b0..b1),
-                5 => self.factor_blocks::<5>(b0..b1),
-                6 => self.factor_blocks::<6>(b0..b1),
-                7 => self.factor_blocks::<7>(b0..b1),
-                8 => self.factor_blocks::<8>(b0..b1),
+                2 => self.factor_blocks::<2>(b0..b1, fresh),
+                3 => self.factor_blocks::<3>(b0..b1, fresh),
+                4 => self.factor_blocks::<4>(b0..b1, fresh),
+                5 => self.factor_blocks::<5>(b0..b1, fresh),
+                6 => self.factor_blocks::<6>(b0..b1, fresh),
+                7 => self.factor_blocks::<7>(b0..b1, fresh),
+                8 => self.factor_blocks::<8>(b0..b1, fresh),
                 _ => panic!("a block of {s} rows (at least 2, at most {BLOCK_MAX})"),
             }
             b0 = b1;
@@ -673,9 +691,9 @@ impl Workspace {
     /// The pivots of the blocks `blocks`, each of S rows: `K_B = A_BB` less the corrections
     /// of the rows before it on its diagonal, its inverse (or that of `A_BB` if `K_B` is not
     /// positive definite), `E_B = 2 K_B - A_BB`, and the block's rows of the triangles as
-    /// they are.
+    /// they are; with `fresh` false, K_B and its inverse as they were.
     #[inline(always)]
-    fn factor_blocks<const S: usize>(&mut self, blocks: std::ops::Range<usize>) {
+    fn factor_blocks<const S: usize>(&mut self, blocks: std::ops::Range<usize>, fresh: bool) {
         let Workspace {
             val,
             lrow,
@@ -706,22 +724,24 @@ impl Workspace {
                 }
             }
             let kb = &mut kmat[o..o + S * S];
-            for p in 0..S {
-                for q in 0..S {
-                    kb[p * S + q] = a[p][q];
-                }
-            }
-            for p in 0..S {
-                kb[p * S + p] -= correction(val, lrow, lsrc, lcol, dinv, s0 + p);
-            }
             let kib = &mut kinv[o..o + S * S];
-            if spd_inverse_n::<S>(kb, kib).is_none() {
+            if fresh {
                 for p in 0..S {
                     for q in 0..S {
                         kb[p * S + q] = a[p][q];
                     }
                 }
-                spd_inverse_n::<S>(kb, kib).expect("a principal block of an SPD matrix");
+                for p in 0..S {
+                    kb[p * S + p] -= correction(val, lrow, lsrc, lcol, dinv, s0 + p);
+                }
+                if spd_inverse_n::<S>(kb, kib).is_none() {
+                    for p in 0..S {
+                        for q in 0..S {
+                            kb[p * S + q] = a[p][q];
+                        }
+                    }
+                    spd_inverse_n::<S>(kb, kib).expect("a principal block of an SPD matrix");
+                }
             }
             let eb = &mut emat[o..o + S * S];
             for p in 0..S {
@@ -1020,7 +1040,8 @@ pub fn step_explicit(
 /// Backward Euler by conjugate gradients preconditioned with the block D-ILU factor in
 /// Eisenstat's form, warm-started from the pressures extrapolated from the last two steps.
 /// `epoch` identifies the network's structure: the sparsity pattern and the blocks are
-/// rebuilt when it changes (the blocks from the conductances and volumes of that step).
+/// rebuilt when it changes (the blocks from the conductances and volumes of that step), and
+/// the D-ILU pivots are kept for [`PIVOT_STEPS`] steps of it.
 /// Errors when the solve does not reach `tol` (residual relative to the right-hand side) in
 /// `max_iter` iterations.
 #[allow(clippy::too_many_arguments)]
@@ -1049,7 +1070,6 @@ pub fn step_implicit(
         ws.check_blocks(n);
     }
     let lim = ws.assemble(d, pipes, dt, kf);
-    ws.factor();
     let mut r = std::mem::take(&mut ws.r);
     let mut z = std::mem::take(&mut ws.z);
     let mut pv = std::mem::take(&mut ws.pv);
@@ -1059,118 +1079,135 @@ pub fn step_implicit(
     let mut t = std::mem::take(&mut ws.t);
     let mut w = std::mem::take(&mut ws.w);
     let mut y = std::mem::take(&mut ws.y);
-    for v in [
-        &mut r, &mut z, &mut pv, &mut ap, &mut x, &mut b, &mut t, &mut w, &mut y,
-    ] {
-        v.clear();
-        v.resize(n, 0.0);
-    }
-    // warm start: the pressures extrapolated linearly from the last two steps (the vectors
-    // of the iteration are in the solve's order)
     let extrapolate = ws.prev.len() == n;
-    for (i, &k) in ws.perm.iter().enumerate() {
-        let k = k as usize;
-        if !d.drained[k] {
-            b[i] = d.excess[k] + d.source[k] * dt + (d.reference[k] - d.volume[k]);
-            x[i] = d.pressure[k] - p0;
-            if extrapolate {
-                x[i] += d.pressure[k] - ws.prev[k];
-            }
+    // the pivots are kept for up to PIVOT_STEPS steps of one structure, and computed afresh
+    // at once if a solve with kept pivots does not converge
+    let kept =
+        ws.dinv.len() == n && ws.kmat.len() == ws.bpos.len() && ws.kinv.len() == ws.bpos.len();
+    let mut fresh = new_pattern || !kept || ws.pivot_age == 0 || ws.pivot_age >= PIVOT_STEPS;
+    // iterations of a solve with kept pivots that did not converge
+    let mut spent = 0;
+    let (iters, failure) = loop {
+        ws.factor(fresh);
+        for v in [
+            &mut r, &mut z, &mut pv, &mut ap, &mut x, &mut b, &mut t, &mut w, &mut y,
+        ] {
+            v.clear();
+            v.resize(n, 0.0);
         }
-    }
-    ws.prev.clone_from(&d.pressure);
-    // Conjugate gradients on the split-preconditioned system (K+L)^-1 A (K+L^T)^-1 y =
-    // (K+L)^-1 b with x = (K+L^T)^-1 y, preconditioned by K (Eisenstat 1981): since
-    // A = (K+L) + (K+L^T) - E with E = 2K - (A's diagonal blocks), the operator on p is
-    // t + (K+L)^-1 (p - E t) with t = (K+L^T)^-1 p: two triangular sweeps an iteration and
-    // no product with A. x is carried directly (x += alpha*t). r holds the split residual
-    // (K+L)^-1 (b - A x); the residual the tolerance is on, b - A x = (K+L) r, is formed
-    // when the split one says it may be near. `kr` is `K r` (which CG's step needs as well).
-    let true_rr = |ws: &Workspace, r: &[f64], kr: &[f64]| -> f64 {
-        let ns = ws.nsingle();
-        let mut acc = [0.0f64; 4];
-        for i in 0..n {
-            // the single rows are stored divided by their pivot
-            let v = if i < ns {
-                ws.ldiag[i] * (r[i] + ws.lpad.row_dot(i, r))
-            } else {
-                kr[i] + ws.lpad.row_dot(i, r)
-            };
-            acc[i % 4] += v * v;
-        }
-        (acc[0] + acc[1]) + (acc[2] + acc[3])
-    };
-    // r = (K+L)^-1 (b - (K+L^T) x + E x) - x
-    ws.apply_k(&x, &mut t);
-    ws.apply_e(&x, &mut ap);
-    let ns = ws.nsingle();
-    for i in 0..n {
-        let kx = if i < ns {
-            ws.ldiag[i] * (x[i] + ws.upad.row_dot(i, &x))
-        } else {
-            t[i] + ws.upad.row_dot(i, &x)
-        };
-        w[i] = b[i] - kx + ap[i];
-    }
-    ws.forward(&w, &mut r, &mut y);
-    for i in 0..n {
-        r[i] -= x[i];
-    }
-    let bnorm2 = dot(&b, &b);
-    let target = tol * tol * bnorm2;
-    let mut rs = dot(&r, &r);
-    let mut rz = ws.apply_k(&r, &mut z);
-    let mut rr = true_rr(ws, &r, &z);
-    // the ratio of the true to the split residual at the last check
-    let mut ratio = if rs > 0.0 { rr / rs } else { 1.0 };
-    // the true residual is formed once the split one, scaled by that ratio, is within
-    // `CHECK_BAND` of the target (in the squared norms): the ratio drifts as CG runs (the
-    // split residual falls more slowly than the true one), and a check only when the scaled
-    // split residual met the target ran on for up to twice the iterations needed
-    const CHECK_BAND: f64 = 100.0;
-    let mut iters = 0u32;
-    let mut failure = None;
-    if rr > target && bnorm2 > 0.0 {
-        pv.copy_from_slice(&z);
-        // CG's next direction `z + beta*pv`, formed in the next operator's sweep
-        let mut beta = None;
-        loop {
-            iters += 1;
-            let pap = ws.operator(
-                &mut pv,
-                beta.map(|b| (&z[..], b)),
-                &mut t,
-                &mut w,
-                &mut ap,
-                &mut y,
-            );
-            if pap <= 0.0 || !pap.is_finite() {
-                failure = Some(format!(
-                    "the matrix lost positive definiteness (p^T A p = {pap:e})"
-                ));
-                break;
-            }
-            let alpha = rz / pap;
-            rs = cg_update(&mut x, &mut r, &t, &ap, alpha);
-            let rz_new = ws.apply_k(&r, &mut z);
-            if rs * ratio <= CHECK_BAND * target {
-                rr = true_rr(ws, &r, &z);
-                ratio = if rs > 0.0 { rr / rs } else { 1.0 };
-                if rr <= target {
-                    break;
+        // warm start: the pressures extrapolated linearly from the last two steps (the vectors
+        // of the iteration are in the solve's order)
+        for (i, &k) in ws.perm.iter().enumerate() {
+            let k = k as usize;
+            if !d.drained[k] {
+                b[i] = d.excess[k] + d.source[k] * dt + (d.reference[k] - d.volume[k]);
+                x[i] = d.pressure[k] - p0;
+                if extrapolate {
+                    x[i] += d.pressure[k] - ws.prev[k];
                 }
             }
-            if iters >= max_iter {
-                failure = Some(format!(
-                    "relative residual {:e} after {iters} iterations (tolerance {tol:e})",
-                    (rs * ratio / bnorm2).sqrt()
-                ));
-                break;
-            }
-            beta = Some(rz_new / rz);
-            rz = rz_new;
         }
-    }
+        // Conjugate gradients on the split-preconditioned system (K+L)^-1 A (K+L^T)^-1 y =
+        // (K+L)^-1 b with x = (K+L^T)^-1 y, preconditioned by K (Eisenstat 1981): since
+        // A = (K+L) + (K+L^T) - E with E = 2K - (A's diagonal blocks), the operator on p is
+        // t + (K+L)^-1 (p - E t) with t = (K+L^T)^-1 p: two triangular sweeps an iteration and
+        // no product with A. x is carried directly (x += alpha*t). r holds the split residual
+        // (K+L)^-1 (b - A x); the residual the tolerance is on, b - A x = (K+L) r, is formed
+        // when the split one says it may be near. `kr` is `K r` (which CG's step needs as well).
+        let true_rr = |ws: &Workspace, r: &[f64], kr: &[f64]| -> f64 {
+            let ns = ws.nsingle();
+            let mut acc = [0.0f64; 4];
+            for i in 0..n {
+                // the single rows are stored divided by their pivot
+                let v = if i < ns {
+                    ws.ldiag[i] * (r[i] + ws.lpad.row_dot(i, r))
+                } else {
+                    kr[i] + ws.lpad.row_dot(i, r)
+                };
+                acc[i % 4] += v * v;
+            }
+            (acc[0] + acc[1]) + (acc[2] + acc[3])
+        };
+        // r = (K+L)^-1 (b - (K+L^T) x + E x) - x
+        ws.apply_k(&x, &mut t);
+        ws.apply_e(&x, &mut ap);
+        let ns = ws.nsingle();
+        for i in 0..n {
+            let kx = if i < ns {
+                ws.ldiag[i] * (x[i] + ws.upad.row_dot(i, &x))
+            } else {
+                t[i] + ws.upad.row_dot(i, &x)
+            };
+            w[i] = b[i] - kx + ap[i];
+        }
+        ws.forward(&w, &mut r, &mut y);
+        for i in 0..n {
+            r[i] -= x[i];
+        }
+        let bnorm2 = dot(&b, &b);
+        let target = tol * tol * bnorm2;
+        let mut rs = dot(&r, &r);
+        let mut rz = ws.apply_k(&r, &mut z);
+        let mut rr = true_rr(ws, &r, &z);
+        // the ratio of the true to the split residual at the last check
+        let mut ratio = if rs > 0.0 { rr / rs } else { 1.0 };
+        // the true residual is formed once the split one, scaled by that ratio, is within
+        // `CHECK_BAND` of the target (in the squared norms): the ratio drifts as CG runs (the
+        // split residual falls more slowly than the true one), and a check only when the scaled
+        // split residual met the target ran on for up to twice the iterations needed
+        const CHECK_BAND: f64 = 100.0;
+        let mut iters = 0u32;
+        let mut failure = None;
+        if rr > target && bnorm2 > 0.0 {
+            pv.copy_from_slice(&z);
+            // CG's next direction `z + beta*pv`, formed in the next operator's sweep
+            let mut beta = None;
+            loop {
+                iters += 1;
+                let pap = ws.operator(
+                    &mut pv,
+                    beta.map(|b| (&z[..], b)),
+                    &mut t,
+                    &mut w,
+                    &mut ap,
+                    &mut y,
+                );
+                if pap <= 0.0 || !pap.is_finite() {
+                    failure = Some(format!(
+                        "the matrix lost positive definiteness (p^T A p = {pap:e})"
+                    ));
+                    break;
+                }
+                let alpha = rz / pap;
+                rs = cg_update(&mut x, &mut r, &t, &ap, alpha);
+                let rz_new = ws.apply_k(&r, &mut z);
+                if rs * ratio <= CHECK_BAND * target {
+                    rr = true_rr(ws, &r, &z);
+                    ratio = if rs > 0.0 { rr / rs } else { 1.0 };
+                    if rr <= target {
+                        break;
+                    }
+                }
+                if iters >= max_iter {
+                    failure = Some(format!(
+                        "relative residual {:e} after {iters} iterations (tolerance {tol:e})",
+                        (rs * ratio / bnorm2).sqrt()
+                    ));
+                    break;
+                }
+                beta = Some(rz_new / rz);
+                rz = rz_new;
+            }
+        }
+        if failure.is_some() && !fresh {
+            fresh = true;
+            spent += iters;
+            continue;
+        }
+        break (iters + spent, failure);
+    };
+    ws.pivot_age = if fresh { 1 } else { ws.pivot_age + 1 };
+    ws.prev.clone_from(&d.pressure);
     // the pressures back in the domains' order
     for (i, &k) in ws.perm.iter().enumerate() {
         let k = k as usize;
@@ -1409,6 +1446,74 @@ mod tests {
         let mut ws = Workspace::default();
         let st = step_matches_dense(&mut d, &pipes, dt, kf, 1e-4 * dt, &mut ws);
         assert!(st.iterations > 1);
+        // the steps after it keep the pivots for PIVOT_STEPS steps of the structure, renewed
+        // then, while the volumes and conductances move (the hub's pipes tenfold at step 5):
+        // each step is still the dense solution
+        let mut ages = Vec::new();
+        for step in 1..=2 * PIVOT_STEPS as usize + 3 {
+            for (k, v) in d.volume.iter_mut().enumerate() {
+                *v *= 1.0 + 0.05 * ((k + step) as f64).sin();
+            }
+            for p in pipes.iter_mut() {
+                p.c *= if step == 5 && p.a == 7 {
+                    10.0
+                } else {
+                    1.0 + 0.1 * rng.range(-1.0, 1.0)
+                };
+            }
+            step_matches_dense(&mut d, &pipes, dt, kf, 1e-4 * dt, &mut ws);
+            ages.push(ws.pivot_age);
+        }
+        let want: Vec<u32> = (1..=2 * PIVOT_STEPS + 3)
+            .map(|s| s % PIVOT_STEPS + 1)
+            .collect();
+        assert_eq!(ages, want);
+        // kept pivots that no longer fit (here scaled by 1e4 and 1e-4 in turn, row by row and
+        // block by block: still positive definite) do not stop the solve: it fails within the
+        // iteration limit that fresh pivots meet, then converges with fresh ones
+        let mut fresh = ws.clone();
+        fresh.pivot_age = 0;
+        let (_, nf) = step_implicit(
+            &mut d.clone(),
+            &pipes,
+            dt,
+            0.0,
+            kf,
+            1e-13,
+            500,
+            0,
+            &mut fresh,
+        )
+        .unwrap();
+        let limit = nf.iterations + 2;
+        let ns = ws.nsingle();
+        let scale_of = |k: usize| if k.is_multiple_of(2) { 1e4 } else { 1e-4 };
+        for i in 0..ns {
+            ws.ldiag[i] *= scale_of(i);
+            ws.dinv[i] /= scale_of(i);
+        }
+        let blocks: Vec<_> = ws.blocks().collect();
+        for (b, &(s0, sz, o)) in blocks.iter().enumerate() {
+            for e in o..o + sz * sz {
+                ws.kmat[e] *= scale_of(b);
+                ws.kinv[e] /= scale_of(b);
+            }
+            for i in s0..s0 + sz {
+                ws.dinv[i] /= scale_of(b);
+            }
+        }
+        let x = dense_step(&d, &pipes, dt, kf);
+        let (_, st) = step_implicit(&mut d, &pipes, dt, 0.0, kf, 1e-13, limit, 0, &mut ws).unwrap();
+        assert!(
+            st.iterations > limit,
+            "{} iterations, limit {limit}",
+            st.iterations
+        );
+        assert_eq!(ws.pivot_age, 1);
+        let scale = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        for k in 0..d.len() {
+            assert!((d.pressure[k] - x[k]).abs() <= 1e-9 * scale);
+        }
     }
 
     /// One implicit step to 1e-13 gives the dense solution (1e-9 of its largest pressure)
