@@ -159,7 +159,7 @@ fn evaluate_stretch(
     let before = |lo: usize, cs: &[Contact]| {
         if ahead {
             let a = (lo + PREFETCH_AHEAD).min(n);
-            prefetch(&cs[a..(a + CONTACT_BLOCK).min(n)]);
+            prefetch(&cs[a..(a + CONTACT_BLOCK).min(n)], laws.hooke.is_some());
         }
     };
     if let Some(law) = &laws.hooke {

@@ -60,12 +60,24 @@ impl<'a> Kinematics<'a> {
 
 /// Ask the processor to bring the records of `cs` into the cache (no effect on any value):
 /// the contact pass streams its records in order, and calling this a few blocks ahead hides
-/// the wait for them.
+/// the wait for them. `hooke`: only the two cache lines of each record that LAMMPS's law
+/// reads and writes (the layout of [`Contact`]).
 #[inline(always)]
-pub fn prefetch(cs: &[Contact]) {
+pub fn prefetch(cs: &[Contact], hooke: bool) {
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        if hooke {
+            for c in cs {
+                let p = c as *const Contact as *const i8;
+                // SAFETY: a prefetch never faults, and both addresses lie within the record
+                unsafe {
+                    _mm_prefetch::<_MM_HINT_T0>(p);
+                    _mm_prefetch::<_MM_HINT_T0>(p.add(64));
+                }
+            }
+            return;
+        }
         let start = cs.as_ptr() as *const i8;
         let bytes = std::mem::size_of_val(cs);
         let mut off = 0;
@@ -76,7 +88,7 @@ pub fn prefetch(cs: &[Contact]) {
         }
     }
     #[cfg(not(target_arch = "x86_64"))]
-    let _ = cs;
+    let _ = (cs, hooke);
 }
 
 /// Evaluate up to [`CONTACT_BLOCK`] contacts for one step of length `dt`, as
@@ -452,9 +464,8 @@ pub fn hooke_stretch(
     let n = cs.len();
     let mut lanes = [HookeLanes::padding(), HookeLanes::padding()];
     let mut ready = [false; 2];
-    if n > 0 && all_hooke(&cs[..B.min(n)]) {
-        gather_hooke_into(&cs[..B.min(n)], k, &mut lanes[0]);
-        ready[0] = true;
+    if n > 0 {
+        ready[0] = gather_hooke_into(&cs[..B.min(n)], k, &mut lanes[0]);
     }
     let mut any = false;
     for (b, lo) in (0..n).step_by(B).enumerate() {
@@ -463,11 +474,7 @@ pub fn hooke_stretch(
         let (cur, nxt) = (b % 2, (b + 1) % 2);
         ready[nxt] = false;
         if hi < n {
-            let next = &cs[hi..(hi + B).min(n)];
-            if all_hooke(next) {
-                gather_hooke_into(next, k, &mut lanes[nxt]);
-                ready[nxt] = true;
-            }
+            ready[nxt] = gather_hooke_into(&cs[hi..(hi + B).min(n)], k, &mut lanes[nxt]);
         }
         if ready[cur] {
             hooke_apply(&mut cs[lo..hi], &lanes[cur], dt, law);
@@ -502,23 +509,31 @@ impl HookeLanes {
     }
 }
 
-/// [`gather_hooke`] into `a` (the lanes past `cs` set to the padding pair).
+/// [`gather_hooke`] into `a` (the lanes past `cs` set to the padding pair). Returns whether
+/// every contact of `cs` follows LAMMPS's law ([`all_hooke`]); where one does not, `a` is
+/// not to be used.
 #[inline(always)]
-fn gather_hooke_into(cs: &[Contact], k: Kinematics, a: &mut HookeLanes) {
+fn gather_hooke_into(cs: &[Contact], k: Kinematics, a: &mut HookeLanes) -> bool {
     let m = cs.len().min(CONTACT_BLOCK);
     if m < CONTACT_BLOCK {
         // the last, short block of a stretch
         *a = HookeLanes::padding();
     }
+    // the four arrays cut to one length, so that one bounds check covers an index in all
+    let n = k.pos.len();
+    let (pos, vel, radius, omega) = (k.pos, &k.vel[..n], &k.radius[..n], &k.omega[..n]);
+    let mut all = true;
     for (l, c) in cs[..m].iter().enumerate() {
+        all &= matches!(c.model, Model::Hooke | Model::HookeBond);
         let (i, j) = (c.i as usize, c.j as usize);
-        let d = k.pos[i] - k.pos[j];
-        let vr = k.vel[i] - k.vel[j];
+        let d = pos[i] - pos[j];
+        let vr = vel[i] - vel[j];
         (a.dx[l], a.dy[l], a.vrx[l], a.vry[l]) = (d.x, d.y, vr.x, vr.y);
-        (a.ri[l], a.rj[l], a.wi[l], a.wj[l]) = (k.radius[i], k.radius[j], k.omega[i], k.omega[j]);
+        (a.ri[l], a.rj[l], a.wi[l], a.wj[l]) = (radius[i], radius[j], omega[i], omega[j]);
         (a.meff[l], a.sx[l], a.sy[l]) = (c.rbar, c.fs, c.fbs);
         (a.d0[l], a.kbn[l], a.bond[l]) = (c.d0, c.kbn, c.model == Model::HookeBond);
     }
+    all
 }
 
 /// LAMMPS's law on gathered lanes, written back to the block's contacts `cs`.

@@ -132,44 +132,66 @@ impl Laws {
 
 /// One particle pair in the neighbour list. Pairs that do not touch and are not bonded carry
 /// zero force.
+///
+/// The layout is fixed (`repr(C)`, one record on three whole cache lines) so that what every
+/// step reads and writes for LAMMPS's law lies in the first two lines: the pair, the law, the
+/// shear history and the results in the first, the effective mass, the normal forces and the
+/// central spring in the second. The contact pass of the peer benchmark then streams two thirds
+/// of each record. The model's own laws read all three lines.
 #[derive(Clone, Debug, Serialize, Deserialize)]
+#[repr(C, align(64))]
 pub struct Contact {
+    // line 0
     pub i: u32,
     pub j: u32,
-    pub ctype: ContactType,
     pub model: Model,
-    /// Normal and shear stiffness of the linear part (flat joint: of the interface).
-    pub kn: f64,
-    pub ks: f64,
-    /// Rolling stiffness and effective radius (rolling model).
-    pub kroll: f64,
-    pub rbar: f64,
-    /// Bond section (flat joint and parallel bond).
-    pub sec: Section,
-    /// Parallel-bond stiffnesses.
-    pub kbn: f64,
-    pub kbs: f64,
-    pub kbm: f64,
-    /// Centre distance at bond installation (normal reference of the bond).
-    pub d0: f64,
-    /// State: shear force of the linear part / interface, rolling moment, bond shear force and
-    /// moment.
-    pub fs: f64,
-    pub mr: f64,
-    pub fbs: f64,
-    pub mb: f64,
-    /// Results of the last evaluation: normal force of the linear part or interface
-    /// (compression +), bond normal force (tension +), force on j, moments on i and j.
-    pub fn_: f64,
-    pub fbn: f64,
+    /// Set by the evaluation in the step the bond failed.
+    pub failed: Option<CrackMode>,
+    pub ctype: ContactType,
+    /// Results of the last evaluation: force on j, moments on i and j.
     pub force_j: Vec2,
     pub mom_i: f64,
     pub mom_j: f64,
-    /// Set by the evaluation in the step the bond failed.
-    pub failed: Option<CrackMode>,
+    /// State: shear force of the linear part / interface, bond shear force.
+    pub fs: f64,
+    pub fbs: f64,
+    // line 1
+    /// Effective radius (rolling model).
+    pub rbar: f64,
+    /// Results of the last evaluation: normal force of the linear part or interface
+    /// (compression +), bond normal force (tension +).
+    pub fn_: f64,
+    pub fbn: f64,
+    /// Centre distance at bond installation (normal reference of the bond).
+    pub d0: f64,
+    /// Parallel-bond normal stiffness.
+    pub kbn: f64,
+    /// Normal and shear stiffness of the linear part (flat joint: of the interface).
+    pub kn: f64,
+    pub ks: f64,
+    /// State: rolling moment.
+    pub mr: f64,
+    // line 2
+    /// Rolling stiffness (rolling model).
+    pub kroll: f64,
+    /// Bond section (flat joint and parallel bond).
+    pub sec: Section,
+    /// Parallel-bond shear and bending stiffnesses.
+    pub kbs: f64,
+    pub kbm: f64,
+    /// State: bond moment.
+    pub mb: f64,
     /// Strain energy released when the bond failed (J per metre of thickness).
     pub released: f64,
 }
+
+// The layout the comment on [`Contact`] describes.
+const _: () = {
+    assert!(std::mem::size_of::<Contact>() == 3 * 64);
+    assert!(std::mem::offset_of!(Contact, fbs) + 8 == 64);
+    assert!(std::mem::offset_of!(Contact, rbar) == 64);
+    assert!(std::mem::offset_of!(Contact, kroll) == 128);
+};
 
 /// The kinematics of one particle pair at one step.
 pub struct PairState {
