@@ -152,13 +152,16 @@ fn bonded_block_lanes(cs: &mut [Contact], k: Kinematics, dt: f64, laws: &Laws) -
     let (mut area, mut rb, mut inertia) = ([1.0f64; B], [0.0f64; B], [1.0f64; B]);
     let (mut kbn, mut kbs, mut kbm, mut d0) = ([0.0f64; B], [0.0f64; B], [0.0f64; B], [0.0f64; B]);
     let (mut fs, mut mr, mut fbs, mut mb) = ([0.0f64; B], [0.0f64; B], [0.0f64; B], [0.0f64; B]);
+    // the four arrays cut to one length, so that one bounds check covers an index in all
+    let n = k.pos.len();
+    let (pos, vel, omega, radius) = (k.pos, &k.vel[..n], &k.omega[..n], &k.radius[..n]);
     for (l, c) in cs[..m].iter().enumerate() {
         let (i, j) = (c.i as usize, c.j as usize);
-        let (a, b) = (k.pos[i], k.pos[j]);
+        let (a, b) = (pos[i], pos[j]);
         (xi[l], yi[l], xj[l], yj[l]) = (a.x, a.y, b.x, b.y);
-        let (va, vb) = (k.vel[i], k.vel[j]);
+        let (va, vb) = (vel[i], vel[j]);
         (vxi[l], vyi[l], vxj[l], vyj[l]) = (va.x, va.y, vb.x, vb.y);
-        (wi[l], wj[l], ri[l], rj[l]) = (k.omega[i], k.omega[j], k.radius[i], k.radius[j]);
+        (wi[l], wj[l], ri[l], rj[l]) = (omega[i], omega[j], radius[i], radius[j]);
         kind[l] = match c.model {
             Model::Rolling => 0,
             Model::ParallelBond => 1,
