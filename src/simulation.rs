@@ -247,7 +247,7 @@ pub fn due(sim: &Simulation, next: &mut f64, every: f64) -> Option<f64> {
 pub const HEALTH_INTERVAL: u64 = 500;
 
 /// Format tag of serialised snapshots (bumped whenever a serialised type changes).
-pub const SNAPSHOT_FORMAT: u32 = 16;
+pub const SNAPSHOT_FORMAT: u32 = 17;
 
 /// The binary encoding of snapshots and FMU states: bincode, fixed-width little-endian
 /// integers, every f64 bit for bit (infinities and NaN included), reading at most `limit`

@@ -329,8 +329,10 @@ pub struct Topology {
     pub pairs: Vec<(u32, u32)>,
     /// Per entry of a particle vertex: its halves toward `prev` and `next`, `2*pair + s` with
     /// `s = 1` when the vertex is the pair's second particle ([`NONE`] toward a wall node or
-    /// a corner).
-    pub halves: Vec<[u32; 2]>,
+    /// a corner); then, where both halves are pairs' and `next` is a particle (the common
+    /// entry between three particles, which the geometry takes by a short path without
+    /// reading the entry), the vertex and that next particle, else [`NONE`] twice.
+    pub halves: Vec<[u32; 4]>,
 }
 
 impl Topology {
@@ -752,8 +754,14 @@ fn index_pairs(t: &mut Topology) {
         .entries
         .iter()
         .map(|e| match e.v {
-            Vert::Particle(a) => [half(a, e.prev), half(a, e.next)],
-            _ => [NONE, NONE],
+            Vert::Particle(a) => {
+                let (h0, h1) = (half(a, e.prev), half(a, e.next));
+                match e.next {
+                    Vert::Particle(b) if h0 != NONE && h1 != NONE => [h0, h1, a, b],
+                    _ => [h0, h1, NONE, NONE],
+                }
+            }
+            _ => [NONE; 4],
         })
         .collect();
     t.pairs = pairs;
@@ -1016,27 +1024,28 @@ pub fn geometry(w: &World, t: &Topology, floor: f64, g: &mut Geometry, volume: &
                 let mut area2 = 0.0;
                 let mut sectors = 0.0;
                 let mut wl = [0.0; 4];
-                for (m, (e, h)) in t.entries[s0..s1].iter().zip(&t.halves[s0..s1]).enumerate() {
-                    let chord = &mut chords[s0 - base + m];
-                    if let (Vert::Particle(i), Vert::Particle(j), [h0, h1]) = (e.v, e.next, *h) {
-                        if h0 != NONE && h1 != NONE {
-                            // between two particles (most entries): the general case below
-                            // with its particle branches taken, operation for operation (the
-                            // general case with its wall-only vectors made lazy instead, and
-                            // no short path, measured 7 % slower over the network stage)
-                            let (i, h0, h1) = (i as usize, h0 as usize, h1 as usize);
-                            area2 += pos[i].cross(pos[j as usize]);
-                            *chord = hpt[h1] - hpt[h0];
-                            let r = rad[i];
-                            let mut th = hdir[h0] - hdir[h1];
-                            if th <= 0.0 {
-                                th += 2.0 * std::f64::consts::PI;
-                            }
-                            sectors += 0.5 * th * r * r;
-                            sectors -= 0.5 * plens[h1 / 2];
-                            continue;
+                let chords = &mut chords[s0 - base..s1 - base];
+                for (m, (&[h0, h1, i, j], chord)) in
+                    t.halves[s0..s1].iter().zip(chords.iter_mut()).enumerate()
+                {
+                    if i != NONE {
+                        // between two particles (most entries): the general case below
+                        // with its particle branches taken, operation for operation (the
+                        // general case with its wall-only vectors made lazy instead, and
+                        // no short path, measured 7 % slower over the network stage)
+                        let (i, h0, h1) = (i as usize, h0 as usize, h1 as usize);
+                        area2 += pos[i].cross(pos[j as usize]);
+                        *chord = hpt[h1] - hpt[h0];
+                        let r = rad[i];
+                        let mut th = hdir[h0] - hdir[h1];
+                        if th <= 0.0 {
+                            th += 2.0 * std::f64::consts::PI;
                         }
+                        sectors += 0.5 * th * r * r;
+                        sectors -= 0.5 * plens[h1 / 2];
+                        continue;
                     }
+                    let (e, h) = (&t.entries[s0 + m], [h0, h1]);
                     let pv = e.v.pos(w);
                     let pn = e.next.pos(w);
                     area2 += pv.cross(pn);
