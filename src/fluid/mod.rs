@@ -820,16 +820,22 @@ impl Fluid {
             }
         });
         w.extra_stiffness = stiff;
-        for wall in w.walls.iter_mut() {
-            wall.ext_force = 0.0;
-        }
+        // the walls' forces: the pressure on each domain's wall pieces, summed in domain
+        // order (a domain without wall pieces, most of them, would add p*0 = +-0 to each
+        // sum, which leaves it as it is for a finite p: skipping it gives the same bits;
+        // the pressures are checked finite after each solve, before they are loaded)
+        let mut sums = [0.0f64; 4];
         if w.walls.len() == 4 {
-            for d in 0..self.dom.len() {
-                let p = self.dom.pressure[d];
-                for k in 0..4 {
-                    w.walls[k].ext_force += p * g.wall_len[d][k];
+            for (&p, wl) in self.dom.pressure.iter().zip(&g.wall_len) {
+                if *wl != [0.0; 4] {
+                    for k in 0..4 {
+                        sums[k] += p * wl[k];
+                    }
                 }
             }
+        }
+        for (k, wall) in w.walls.iter_mut().enumerate() {
+            wall.ext_force = sums.get(k).copied().unwrap_or(0.0);
         }
     }
 
