@@ -1087,6 +1087,32 @@ pub fn step_implicit(
     let mut fresh = new_pattern || !kept || ws.pivot_age == 0 || ws.pivot_age >= PIVOT_STEPS;
     // iterations of a solve with kept pivots that did not converge
     let mut spent = 0;
+    // Conjugate gradients on the split-preconditioned system (K+L)^-1 A (K+L^T)^-1 y =
+    // (K+L)^-1 b with x = (K+L^T)^-1 y, preconditioned by K (Eisenstat 1981): since
+    // A = (K+L) + (K+L^T) - E with E = 2K - (A's diagonal blocks), the operator on p is
+    // t + (K+L)^-1 (p - E t) with t = (K+L^T)^-1 p: two triangular sweeps an iteration and
+    // no product with A. x is carried directly (x += alpha*t). r holds the split residual
+    // (K+L)^-1 (b - A x); the residual the tolerance is on, b - A x = (K+L) r, is formed
+    // when the split one says it may be near. `kr` is `K r` (which CG's step needs as well).
+    let true_rr = |ws: &Workspace, r: &[f64], kr: &[f64]| -> f64 {
+        let ns = ws.nsingle();
+        let mut acc = [0.0f64; 4];
+        for i in 0..n {
+            // the single rows are stored divided by their pivot
+            let v = if i < ns {
+                ws.ldiag[i] * (r[i] + ws.lpad.row_dot(i, r))
+            } else {
+                kr[i] + ws.lpad.row_dot(i, r)
+            };
+            acc[i % 4] += v * v;
+        }
+        (acc[0] + acc[1]) + (acc[2] + acc[3])
+    };
+    // the true residual is formed once the split one, scaled by the ratio of the two at the
+    // last check, is within `CHECK_BAND` of the target (in the squared norms): the ratio drifts as CG runs (the
+    // split residual falls more slowly than the true one), and a check only when the scaled
+    // split residual met the target ran on for up to twice the iterations needed
+    const CHECK_BAND: f64 = 100.0;
     let (iters, failure) = loop {
         ws.factor(fresh);
         for v in [
@@ -1107,27 +1133,6 @@ pub fn step_implicit(
                 }
             }
         }
-        // Conjugate gradients on the split-preconditioned system (K+L)^-1 A (K+L^T)^-1 y =
-        // (K+L)^-1 b with x = (K+L^T)^-1 y, preconditioned by K (Eisenstat 1981): since
-        // A = (K+L) + (K+L^T) - E with E = 2K - (A's diagonal blocks), the operator on p is
-        // t + (K+L)^-1 (p - E t) with t = (K+L^T)^-1 p: two triangular sweeps an iteration and
-        // no product with A. x is carried directly (x += alpha*t). r holds the split residual
-        // (K+L)^-1 (b - A x); the residual the tolerance is on, b - A x = (K+L) r, is formed
-        // when the split one says it may be near. `kr` is `K r` (which CG's step needs as well).
-        let true_rr = |ws: &Workspace, r: &[f64], kr: &[f64]| -> f64 {
-            let ns = ws.nsingle();
-            let mut acc = [0.0f64; 4];
-            for i in 0..n {
-                // the single rows are stored divided by their pivot
-                let v = if i < ns {
-                    ws.ldiag[i] * (r[i] + ws.lpad.row_dot(i, r))
-                } else {
-                    kr[i] + ws.lpad.row_dot(i, r)
-                };
-                acc[i % 4] += v * v;
-            }
-            (acc[0] + acc[1]) + (acc[2] + acc[3])
-        };
         // r = (K+L)^-1 (b - (K+L^T) x + E x) - x
         ws.apply_k(&x, &mut t);
         ws.apply_e(&x, &mut ap);
@@ -1151,11 +1156,6 @@ pub fn step_implicit(
         let mut rr = true_rr(ws, &r, &z);
         // the ratio of the true to the split residual at the last check
         let mut ratio = if rs > 0.0 { rr / rs } else { 1.0 };
-        // the true residual is formed once the split one, scaled by that ratio, is within
-        // `CHECK_BAND` of the target (in the squared norms): the ratio drifts as CG runs (the
-        // split residual falls more slowly than the true one), and a check only when the scaled
-        // split residual met the target ran on for up to twice the iterations needed
-        const CHECK_BAND: f64 = 100.0;
         let mut iters = 0u32;
         let mut failure = None;
         if rr > target && bnorm2 > 0.0 {

@@ -42,6 +42,19 @@ impl<'a> Kinematics<'a> {
         }
     }
 
+    /// The same arrays cut to the length of `pos`, so that one bounds check on an index
+    /// covers it in all four (the gathers index each array with the same i and j).
+    #[inline(always)]
+    pub fn cut(self) -> Self {
+        let n = self.pos.len();
+        Kinematics {
+            pos: self.pos,
+            vel: &self.vel[..n],
+            omega: &self.omega[..n],
+            radius: &self.radius[..n],
+        }
+    }
+
     /// The kinematics of particles i and j.
     #[inline(always)]
     pub fn pair(&self, i: usize, j: usize) -> PairState {
@@ -152,9 +165,12 @@ fn bonded_block_lanes(cs: &mut [Contact], k: Kinematics, dt: f64, laws: &Laws) -
     let (mut area, mut rb, mut inertia) = ([1.0f64; B], [0.0f64; B], [1.0f64; B]);
     let (mut kbn, mut kbs, mut kbm, mut d0) = ([0.0f64; B], [0.0f64; B], [0.0f64; B], [0.0f64; B]);
     let (mut fs, mut mr, mut fbs, mut mb) = ([0.0f64; B], [0.0f64; B], [0.0f64; B], [0.0f64; B]);
-    // the four arrays cut to one length, so that one bounds check covers an index in all
-    let n = k.pos.len();
-    let (pos, vel, omega, radius) = (k.pos, &k.vel[..n], &k.omega[..n], &k.radius[..n]);
+    let Kinematics {
+        pos,
+        vel,
+        omega,
+        radius,
+    } = k.cut();
     for (l, c) in cs[..m].iter().enumerate() {
         let (i, j) = (c.i as usize, c.j as usize);
         let (a, b) = (pos[i], pos[j]);
@@ -441,8 +457,13 @@ fn gather_hooke(cs: &[Contact], k: Kinematics) -> HookeLanes {
 /// Whether every contact of the block follows LAMMPS's law (its blocks go on lanes).
 #[inline(always)]
 pub fn all_hooke(cs: &[Contact]) -> bool {
-    cs.iter()
-        .all(|c| matches!(c.model, Model::Hooke | Model::HookeBond))
+    cs.iter().all(is_hooke)
+}
+
+/// Whether the contact follows LAMMPS's law.
+#[inline(always)]
+fn is_hooke(c: &Contact) -> bool {
+    matches!(c.model, Model::Hooke | Model::HookeBond)
 }
 
 /// LAMMPS's pair force over a stretch of contacts, block by block in order, as
@@ -475,10 +496,7 @@ pub fn hooke_stretch(
         let hi = (lo + B).min(n);
         before(lo, cs);
         let (cur, nxt) = (b % 2, (b + 1) % 2);
-        ready[nxt] = false;
-        if hi < n {
-            ready[nxt] = gather_hooke_into(&cs[hi..(hi + B).min(n)], k, &mut lanes[nxt]);
-        }
+        ready[nxt] = hi < n && gather_hooke_into(&cs[hi..(hi + B).min(n)], k, &mut lanes[nxt]);
         if ready[cur] {
             hooke_apply(&mut cs[lo..hi], &lanes[cur], dt, law);
         } else {
@@ -522,12 +540,15 @@ fn gather_hooke_into(cs: &[Contact], k: Kinematics, a: &mut HookeLanes) -> bool 
         // the last, short block of a stretch
         *a = HookeLanes::padding();
     }
-    // the four arrays cut to one length, so that one bounds check covers an index in all
-    let n = k.pos.len();
-    let (pos, vel, radius, omega) = (k.pos, &k.vel[..n], &k.radius[..n], &k.omega[..n]);
+    let Kinematics {
+        pos,
+        vel,
+        omega,
+        radius,
+    } = k.cut();
     let mut all = true;
     for (l, c) in cs[..m].iter().enumerate() {
-        all &= matches!(c.model, Model::Hooke | Model::HookeBond);
+        all &= is_hooke(c);
         let (i, j) = (c.i as usize, c.j as usize);
         let d = pos[i] - pos[j];
         let vr = vel[i] - vel[j];
