@@ -441,6 +441,87 @@ pub struct Timed {
     /// Whether the contact passes prefetched their records after the run's trial of both
     /// (`World::prefetch_choice`; none if the run was too short to decide).
     pub prefetch: Option<bool>,
+    /// Each round of a run in rounds (`--rounds R`: hbsfrac, then LAMMPS, R times in turn),
+    /// in order. With more than one, `particle_steps_per_s`, `lammps_particle_steps_per_s`
+    /// and `ratio_to_lammps` above are the medians over the rounds (the ratio: of the
+    /// rounds' own ratios, each of two runs made one after the other), `wall_time_s` is the
+    /// median rate's, and the profile is that of the round nearest it.
+    pub rounds: Vec<Round>,
+}
+
+/// One round of a run in rounds: both programs' throughput, one run each, one after the
+/// other.
+#[derive(Clone, Copy, Debug, Serialize, PartialEq)]
+pub struct Round {
+    pub particle_steps_per_s: f64,
+    pub lammps_particle_steps_per_s: Option<f64>,
+    pub ratio_to_lammps: Option<f64>,
+}
+
+/// The median of `v` (the mean of the two middle values for an even count; NaN for none).
+pub fn median(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    match s.len() {
+        0 => f64::NAN,
+        n if n % 2 == 1 => s[n / 2],
+        n => 0.5 * (s[n / 2 - 1] + s[n / 2]),
+    }
+}
+
+/// The timed run `runs` made in rounds (each [`timed`]'s result with its round's LAMMPS
+/// throughput, if LAMMPS ran), summarised as [`Timed::rounds`] says. Every round must end
+/// in the same state (the same hash): a round that does not is an error, since the runs are
+/// deterministic.
+pub fn summarise(runs: Vec<(Timed, Option<f64>)>) -> Result<Timed> {
+    let first = runs
+        .first()
+        .ok_or_else(|| data_err(Path::new("rounds"), "no round was run"))?;
+    let hash = first.0.state_hash.clone();
+    if let Some((t, _)) = runs.iter().find(|(t, _)| t.state_hash != hash) {
+        return Err(data_err(
+            Path::new("rounds"),
+            format!(
+                "the rounds ended in different states ({} and {}): the run is not deterministic",
+                hash, t.state_hash
+            ),
+        ));
+    }
+    let rounds: Vec<Round> = runs
+        .iter()
+        .map(|(t, l)| Round {
+            particle_steps_per_s: t.particle_steps_per_s,
+            lammps_particle_steps_per_s: *l,
+            ratio_to_lammps: l.map(|l| t.particle_steps_per_s / l),
+        })
+        .collect();
+    let ours = median(
+        &rounds
+            .iter()
+            .map(|r| r.particle_steps_per_s)
+            .collect::<Vec<_>>(),
+    );
+    let theirs: Vec<f64> = rounds
+        .iter()
+        .filter_map(|r| r.lammps_particle_steps_per_s)
+        .collect();
+    let ratios: Vec<f64> = rounds.iter().filter_map(|r| r.ratio_to_lammps).collect();
+    let nearest = runs
+        .iter()
+        .min_by(|a, b| {
+            let d = |t: &Timed| (t.particle_steps_per_s - ours).abs();
+            d(&a.0).total_cmp(&d(&b.0))
+        })
+        .map(|(t, _)| t.clone())
+        .expect("at least one round");
+    Ok(Timed {
+        wall_time_s: nearest.particles as f64 * nearest.steps as f64 / ours,
+        particle_steps_per_s: ours,
+        lammps_particle_steps_per_s: (!theirs.is_empty()).then(|| median(&theirs)),
+        ratio_to_lammps: (!ratios.is_empty()).then(|| median(&ratios)),
+        rounds,
+        ..nearest
+    })
 }
 
 /// Time `steps` cycles of the benchmark (set-up excluded, as LAMMPS's loop time).
@@ -480,6 +561,7 @@ pub fn timed(dir: &Path, tag: &str, bonded: bool, steps: u64, threads: usize) ->
             profile: w.times,
             state_hash: format!("{:016x}", w.state_hash()),
             prefetch: w.prefetch_choice(),
+            rounds: Vec::new(),
         })
     })
 }
@@ -556,4 +638,62 @@ pub fn run_lammps(dir: &Path, tag: &str, bonded: bool, steps: u64, ranks: usize)
         _ => return Err(data_err(&log, format!("cannot read `{line}`"))),
     };
     Ok(n * m / t)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run(rate: f64, hash: &str) -> Timed {
+        Timed {
+            bench: "lammps-2d",
+            tag: "N4000".into(),
+            bonded: false,
+            particles: 4000,
+            threads: 1,
+            steps: 100,
+            wall_time_s: 4e5 / rate,
+            particle_steps_per_s: rate,
+            rebuilds: 0,
+            contacts_end: 0,
+            neighbour_pairs_end: 0,
+            lammps_particle_steps_per_s: None,
+            ratio_to_lammps: None,
+            profile: Default::default(),
+            state_hash: hash.into(),
+            prefetch: None,
+            rounds: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn median_of_odd_and_even_counts() {
+        assert_eq!(median(&[3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(&[4.0, 1.0, 3.0, 2.0]), 2.5);
+        assert!(median(&[]).is_nan());
+    }
+
+    #[test]
+    fn rounds_give_the_medians_and_the_median_of_the_paired_ratios() {
+        // the machine's speed drifts: round 2 is slow for both programs
+        let runs = vec![
+            (run(20e6, "a"), Some(10e6)),
+            (run(10e6, "a"), Some(4e6)),
+            (run(22e6, "a"), Some(10e6)),
+        ];
+        let t = summarise(runs).unwrap();
+        assert_eq!(t.particle_steps_per_s, 20e6);
+        assert_eq!(t.lammps_particle_steps_per_s, Some(10e6));
+        // ratios 2.0, 2.5, 2.2: their median, not the ratio of the medians
+        assert_eq!(t.ratio_to_lammps, Some(2.2));
+        assert_eq!(t.rounds.len(), 3);
+        assert_eq!(t.wall_time_s, 4e5 / 20e6);
+        // rounds that end in different states are refused
+        let bad = vec![(run(1e6, "a"), None), (run(1e6, "b"), None)];
+        assert!(summarise(bad).is_err());
+        // one round without LAMMPS: our rate, no ratio
+        let one = summarise(vec![(run(5e6, "a"), None)]).unwrap();
+        assert_eq!(one.particle_steps_per_s, 5e6);
+        assert_eq!(one.ratio_to_lammps, None);
+    }
 }

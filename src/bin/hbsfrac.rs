@@ -407,6 +407,11 @@ struct BenchArgs {
     /// lammps-2d: skip the check against LAMMPS's reference trajectory.
     #[arg(long)]
     no_check: bool,
+    /// lammps-2d: time the run this many times (1 to 50), each time followed by LAMMPS's
+    /// with --lammps, and report the medians (the ratio: the median of the rounds' ratios).
+    /// On a machine whose speed drifts, one pair of runs is one sample of that drift.
+    #[arg(long, default_value_t = 1)]
+    rounds: u32,
     /// main: where the timed run writes its outputs (those of `hbsfrac run --out`).
     #[arg(long, default_value = "out/bench_main")]
     run_out: PathBuf,
@@ -1687,17 +1692,37 @@ fn bench_lammps(a: BenchArgs) -> Result<(), Error> {
         }
         println!("{}", serde_json::to_string(&c).unwrap());
     }
+    if !(1..=50).contains(&a.rounds) {
+        return Err(Error::param("rounds", a.rounds, "1 to 50"));
+    }
     let threads = a.p.threads.unwrap_or(1);
-    let mut t = lammps::timed(&a.dir, &a.tag, a.bonded, a.steps, threads)?;
-    if a.lammps {
-        let l = lammps::run_lammps(&a.dir, &a.tag, a.bonded, a.steps, threads)?;
-        t.lammps_particle_steps_per_s = Some(l);
-        t.ratio_to_lammps = Some(t.particle_steps_per_s / l);
+    let mut runs = Vec::new();
+    for k in 0..a.rounds {
+        let t = lammps::timed(&a.dir, &a.tag, a.bonded, a.steps, threads)?;
+        let l = if a.lammps {
+            let l = lammps::run_lammps(&a.dir, &a.tag, a.bonded, a.steps, threads)?;
+            eprintln!(
+                "round {}: hbsfrac {:.3e} particle-steps/s, LAMMPS {:.3e}: ratio {:.2}",
+                k + 1,
+                t.particle_steps_per_s,
+                l,
+                t.particle_steps_per_s / l
+            );
+            Some(l)
+        } else {
+            None
+        };
+        runs.push((t, l));
+    }
+    let t = lammps::summarise(runs)?;
+    if let (Some(l), Some(r), true) = (
+        t.lammps_particle_steps_per_s,
+        t.ratio_to_lammps,
+        a.rounds > 1,
+    ) {
         eprintln!(
-            "hbsfrac {:.3e} particle-steps/s, LAMMPS {:.3e}: ratio {:.2}",
-            t.particle_steps_per_s,
-            l,
-            t.particle_steps_per_s / l
+            "medians over {} rounds: hbsfrac {:.3e}, LAMMPS {:.3e}, ratio {:.2}",
+            a.rounds, t.particle_steps_per_s, l, r
         );
     }
     println!("{}", serde_json::to_string(&t).unwrap());
