@@ -364,6 +364,11 @@ pub struct World {
     /// contact records (about 200 bytes each).
     #[serde(skip)]
     pair_out: Vec<PairOut>,
+    /// The contact vector of the rebuild before last, emptied, kept for its memory: the
+    /// rebuild merges into it and keeps the one it replaced, so that a rebuild neither
+    /// allocates nor faults in fresh pages for the records (10 MB for 50,000 pairs).
+    #[serde(skip)]
+    spare: Vec<Contact>,
     /// The threads of the dry cycle's passes on several threads (`super::team`).
     #[serde(skip)]
     team: TeamSlot,
@@ -550,6 +555,7 @@ impl World {
             wall_near: Vec::new(),
             wall_axis_near: Default::default(),
             pair_out: Vec::new(),
+            spare: Vec::new(),
             team: TeamSlot::default(),
             prefetch: PrefetchTuner::default(),
             balance: StretchBalance::default(),
@@ -615,9 +621,11 @@ impl World {
     fn rebuild_inner(&mut self) {
         self.rebuilds += 1;
         let pairs = neighbour_pairs(&self.p.pos, &self.p.radius, self.skin);
-        let old = std::mem::take(&mut self.contacts);
-        let mut merged = Vec::with_capacity(pairs.len() + 16);
-        let mut oi = old.into_iter().peekable();
+        let mut old = std::mem::take(&mut self.contacts);
+        let mut merged = std::mem::take(&mut self.spare);
+        merged.clear();
+        merged.reserve(pairs.len() + 16);
+        let mut oi = old.drain(..).peekable();
         for (i, j) in pairs {
             while let Some(c) = oi.peek() {
                 if (c.i, c.j) < (i, j) {
@@ -654,6 +662,7 @@ impl World {
             }
         }
         self.contacts = merged;
+        self.spare = old;
         // adjacency (CSR): entry = contact index * 2 + side (1 = particle j)
         let n = self.p.len();
         let mut start = vec![0u32; n + 1];
