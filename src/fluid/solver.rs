@@ -320,21 +320,27 @@ pub struct Workspace {
     prev: Vec<f64>,
 }
 
-/// `out = M x` for a dense s x s block stored by rows.
+/// `out = M x` for a dense s x s block stored by rows, M symmetric (the blocks' K, K^-1 and
+/// E all are, exactly: see [`spd_inverse_n`] and `factor_blocks`).
 /// The blocks come sorted by size, so the dispatch on it is predicted, and each size has
-/// its loops unrolled.
+/// its loops unrolled. The products are summed column by column, `out += M[.., q] x_q` for
+/// q in order, into all rows at once (the rows are the vector lanes); since `M[p][q] =
+/// M[q][p]`, column q is row q, read contiguously, and each row's sum has the terms of
+/// the row-by-row product in the same order: the same bits with a quarter to half of its
+/// instructions.
 #[inline(always)]
 fn block_mv(m: &[f64], s: usize, x: &[f64], out: &mut [f64]) {
     #[inline(always)]
     fn mv<const S: usize>(m: &[f64], x: &[f64], out: &mut [f64]) {
         let (m, x, out) = (&m[..S * S], &x[..S], &mut out[..S]);
-        for p in 0..S {
-            let mut acc = 0.0;
-            for q in 0..S {
-                acc += m[p * S + q] * x[q];
+        let mut acc = [0.0f64; S];
+        for q in 0..S {
+            let (col, xq) = (&m[q * S..q * S + S], x[q]);
+            for p in 0..S {
+                acc[p] += col[p] * xq;
             }
-            out[p] = acc;
         }
+        out.copy_from_slice(&acc);
     }
     match s {
         2 => mv::<2>(m, x, out),
@@ -831,12 +837,22 @@ impl Workspace {
         let n = self.ldiag.len();
         assert!(self.lpad.is_for(n) && self.upad.is_for(n));
         assert!(p.len() >= n && t.len() >= n && w.len() >= n && q.len() >= n && y.len() >= n);
+        // every vector cut to n, and the rows' ranges checked against it once, so that the
+        // sweeps' indexing needs no check of its own
+        let (p, t, w, q, y) = (
+            &mut p[..n],
+            &mut t[..n],
+            &mut w[..n],
+            &mut q[..n],
+            &mut y[..n],
+        );
+        let (dinv, ediag) = (&self.dinv[..n], &self.ediag[..n]);
+        let update = update.map(|(z, b)| (&z[..n], b));
         let ns = self.nsingle();
-        if let Some((z, _)) = update {
-            assert!(z.len() >= n);
-        }
+        assert!(ns <= n);
         for (s0, s, o) in self.blocks().rev() {
             let s1 = s0 + s;
+            assert!(s1 <= n);
             for i in s0..s1 {
                 if let Some((z, beta)) = update {
                     p[i] = z[i] + beta * p[i];
@@ -852,23 +868,24 @@ impl Workspace {
         if let Some((z, beta)) = update {
             for i in (0..ns).rev() {
                 p[i] = z[i] + beta * p[i];
-                t[i] = self.upad.tri_row(i, p[i] * self.dinv[i], t);
-                w[i] = p[i] - self.ediag[i] * t[i];
+                t[i] = self.upad.tri_row(i, p[i] * dinv[i], t);
+                w[i] = p[i] - ediag[i] * t[i];
             }
         } else {
             for i in (0..ns).rev() {
-                t[i] = self.upad.tri_row(i, p[i] * self.dinv[i], t);
-                w[i] = p[i] - self.ediag[i] * t[i];
+                t[i] = self.upad.tri_row(i, p[i] * dinv[i], t);
+                w[i] = p[i] - ediag[i] * t[i];
             }
         }
         let mut acc = [0.0f64; 4];
         for i in 0..ns {
-            w[i] = self.lpad.tri_row(i, w[i] * self.dinv[i], w);
+            w[i] = self.lpad.tri_row(i, w[i] * dinv[i], w);
             q[i] = w[i] + t[i];
             acc[i % 4] += p[i] * q[i];
         }
         for (s0, s, o) in self.blocks() {
             let s1 = s0 + s;
+            assert!(s1 <= n);
             for i in s0..s1 {
                 y[i] = self.lpad.tri_row(i, w[i], w);
             }
@@ -1658,6 +1675,31 @@ mod tests {
         let mut seen = ws.perm.clone();
         seen.sort_unstable();
         assert!(seen.iter().enumerate().all(|(i, &k)| k as usize == i));
+        // the blocks' K, K^-1 and E are symmetric to the bit, which `block_mv` relies on
+        for (_, s, o) in ws.blocks() {
+            for m in [&ws.kmat, &ws.kinv, &ws.emat] {
+                let b = &m[o..o + s * s];
+                for p in 0..s {
+                    for q in 0..s {
+                        assert_eq!(b[p * s + q].to_bits(), b[q * s + p].to_bits());
+                    }
+                }
+            }
+        }
+        // the column-by-column product gives the row-by-row one's bits
+        for (_, s, o) in ws.blocks() {
+            let b = &ws.kinv[o..o + s * s];
+            let x: Vec<f64> = (0..s).map(|_| rng.range(-1.0, 1.0)).collect();
+            let mut out = vec![0.0; s];
+            block_mv(b, s, &x, &mut out);
+            for p in 0..s {
+                let mut acc = 0.0;
+                for q in 0..s {
+                    acc += b[p * s + q] * x[q];
+                }
+                assert_eq!(out[p].to_bits(), acc.to_bits());
+            }
+        }
         // even to 1e-13 a handful of iterations (the scalar D-ILU needs 26)
         assert!(st.iterations <= 6, "{} iterations to 1e-13", st.iterations);
         let mut e = d.clone();
