@@ -188,20 +188,29 @@ impl<const W: usize> Padded<W> {
         assert!(self.ocol.iter().all(|&j| (j as usize) < n));
     }
 
-    /// Row i's sum of `val*x[col]`, the slots in order and the overflow after them.
+    /// Row i's sum of `val*x[col]`, the slots in order and the overflow after them. The
+    /// caller has made sure that `i < n` and `x.len() >= n` for the `n` this layout was
+    /// checked for ([`Self::check`]).
     #[inline(always)]
     fn row_dot(&self, i: usize, x: &[f64]) -> f64 {
-        let (c, v) = (&self.col[i], &self.val[i]);
-        let mut p = [0.0f64; W];
-        for l in 0..W {
-            p[l] = v[l] * x[c[l] as usize];
+        debug_assert!(i < self.col.len() && x.len() >= self.col.len());
+        // SAFETY: `i < n` and `x.len() >= n` (the callers' asserts), and every column is
+        // `< n` (asserted by `check`, run when the layout is built)
+        unsafe {
+            let (c, v) = (self.col.get_unchecked(i), self.val.get_unchecked(i));
+            let mut p = [0.0f64; W];
+            for l in 0..W {
+                p[l] = v[l] * *x.get_unchecked(c[l] as usize);
+            }
+            let mut s: f64 = p.iter().sum();
+            let a = *self.ostart.get_unchecked(i) as usize;
+            let b = *self.ostart.get_unchecked(i + 1) as usize;
+            for m in a..b {
+                s += self.oval.get_unchecked(m)
+                    * *x.get_unchecked(*self.ocol.get_unchecked(m) as usize);
+            }
+            s
         }
-        let mut s: f64 = p.iter().sum();
-        let (a, b) = (self.ostart[i] as usize, self.ostart[i + 1] as usize);
-        for (v, &c) in self.oval[a..b].iter().zip(&self.ocol[a..b]) {
-            s += v * x[c as usize];
-        }
-        s
     }
 }
 
@@ -807,11 +816,15 @@ impl Workspace {
     fn forward(&self, w: &[f64], u: &mut [f64], y: &mut [f64]) {
         let n = self.ldiag.len();
         assert!(self.lpad.is_for(n) && w.len() >= n && u.len() >= n && y.len() >= n);
-        for i in 0..self.nsingle() {
-            u[i] = self.lpad.tri_row(i, w[i] * self.dinv[i], u);
+        let (w, u, y, dinv) = (&w[..n], &mut u[..n], &mut y[..n], &self.dinv[..n]);
+        let ns = self.nsingle();
+        assert!(ns <= n);
+        for i in 0..ns {
+            u[i] = self.lpad.tri_row(i, w[i] * dinv[i], u);
         }
         for (s0, s, o) in self.blocks() {
             let s1 = s0 + s;
+            assert!(s1 <= n);
             for i in s0..s1 {
                 y[i] = self.lpad.tri_row(i, w[i], u);
             }
@@ -916,11 +929,14 @@ impl Workspace {
     fn apply_diagonal(&self, diag: &[f64], mats: &[f64], v: &[f64], out: &mut [f64]) {
         let n = self.ldiag.len();
         assert!(v.len() >= n && out.len() >= n);
-        for i in 0..self.nsingle() {
+        let ns = self.nsingle();
+        let (diag, v, out) = (&diag[..ns], &v[..n], &mut out[..n]);
+        for i in 0..ns {
             out[i] = diag[i] * v[i];
         }
         for (s0, s, o) in self.blocks() {
             let s1 = s0 + s;
+            assert!(s1 <= n);
             block_mv(&mats[o..o + s * s], s, &v[s0..s1], &mut out[s0..s1]);
         }
     }
@@ -1113,14 +1129,16 @@ pub fn step_implicit(
     // when the split one says it may be near. `kr` is `K r` (which CG's step needs as well).
     let true_rr = |ws: &Workspace, r: &[f64], kr: &[f64]| -> f64 {
         let ns = ws.nsingle();
+        let (r, kr, ldiag) = (&r[..n], &kr[..n], &ws.ldiag[..n]);
+        assert!(ns <= n && ws.lpad.is_for(n));
         let mut acc = [0.0f64; 4];
-        for i in 0..n {
-            // the single rows are stored divided by their pivot
-            let v = if i < ns {
-                ws.ldiag[i] * (r[i] + ws.lpad.row_dot(i, r))
-            } else {
-                kr[i] + ws.lpad.row_dot(i, r)
-            };
+        // the single rows are stored divided by their pivot
+        for i in 0..ns {
+            let v = ldiag[i] * (r[i] + ws.lpad.row_dot(i, r));
+            acc[i % 4] += v * v;
+        }
+        for i in ns..n {
+            let v = kr[i] + ws.lpad.row_dot(i, r);
             acc[i % 4] += v * v;
         }
         (acc[0] + acc[1]) + (acc[2] + acc[3])
@@ -1154,13 +1172,24 @@ pub fn step_implicit(
         ws.apply_k(&x, &mut t);
         ws.apply_e(&x, &mut ap);
         let ns = ws.nsingle();
-        for i in 0..n {
-            let kx = if i < ns {
-                ws.ldiag[i] * (x[i] + ws.upad.row_dot(i, &x))
-            } else {
-                t[i] + ws.upad.row_dot(i, &x)
-            };
-            w[i] = b[i] - kx + ap[i];
+        {
+            let (x, t, b, ap, w, ldiag) = (
+                &x[..n],
+                &t[..n],
+                &b[..n],
+                &ap[..n],
+                &mut w[..n],
+                &ws.ldiag[..n],
+            );
+            assert!(ns <= n && ws.upad.is_for(n));
+            for i in 0..ns {
+                let kx = ldiag[i] * (x[i] + ws.upad.row_dot(i, x));
+                w[i] = b[i] - kx + ap[i];
+            }
+            for i in ns..n {
+                let kx = t[i] + ws.upad.row_dot(i, x);
+                w[i] = b[i] - kx + ap[i];
+            }
         }
         ws.forward(&w, &mut r, &mut y);
         for i in 0..n {
