@@ -662,20 +662,32 @@ impl Workspace {
         self.kinv.resize(dense, 0.0);
         self.emat.resize(dense, 0.0);
         assert!(self.lpad.is_for(n) && self.upad.is_for(n));
-        let (val, lrow, lsrc, lcol, dpos) =
-            (&self.val, &self.lrow, &self.lsrc, &self.lcol, &self.dpos);
-        for i in 0..self.nsingle() {
+        let (val, lrow, lsrc, lcol, dpos) = (
+            &self.val,
+            &self.lrow,
+            &self.lsrc,
+            &self.lcol,
+            &self.dpos[..n],
+        );
+        let ns = self.nsingle();
+        assert!(ns <= n);
+        let (ldiag, dinv, ediag) = (
+            &mut self.ldiag[..n],
+            &mut self.dinv[..n],
+            &mut self.ediag[..n],
+        );
+        for i in 0..ns {
             let aii = val[dpos[i] as usize];
             let (k, kinv) = if fresh {
-                let piv = aii - correction(val, lrow, lsrc, lcol, &self.dinv, i);
+                let piv = aii - correction(val, lrow, lsrc, lcol, dinv, i);
                 let k = if piv > 0.0 { piv } else { aii };
                 (k, 1.0 / k)
             } else {
-                (self.ldiag[i], self.dinv[i])
+                (ldiag[i], dinv[i])
             };
-            self.ldiag[i] = k;
-            self.dinv[i] = kinv;
-            self.ediag[i] = 2.0 * k - aii;
+            ldiag[i] = k;
+            dinv[i] = kinv;
+            ediag[i] = 2.0 * k - aii;
             self.lpad.fill_row(i, val, kinv);
             self.upad.fill_row(i, val, kinv);
         }
