@@ -825,6 +825,7 @@ impl Workspace {
     /// `u = (K + L)^-1 w`. The single rows are stored divided by their pivot, so that
     /// `u_i = w_i/k_i - sum_j (a_ij/k_i)*u_j` has no division after the sum; a block's rows
     /// gather the solved rows before it, then K_B^-1 solves the block.
+    #[inline(always)]
     fn forward(&self, w: &[f64], u: &mut [f64], y: &mut [f64]) {
         let n = self.ldiag.len();
         assert!(self.lpad.is_for(n) && w.len() >= n && u.len() >= n && y.len() >= n);
@@ -850,6 +851,7 @@ impl Workspace {
     /// direction), row by row in the backward sweep, which reads p only at its own row (or
     /// block). The row-to-row chains of the sweeps are latency-bound, so the elementwise
     /// work rides along in them.
+    #[inline(always)]
     fn operator(
         &self,
         p: &mut [f64],
@@ -925,6 +927,7 @@ impl Workspace {
 
     /// `out = K v` (the pivots: the single rows' and the blocks'), and `v . out` summed as
     /// [`dot`].
+    #[inline(always)]
     fn apply_k(&self, v: &[f64], out: &mut [f64]) -> f64 {
         self.apply_diagonal(&self.ldiag, &self.kmat, v, out);
         let n = self.ldiag.len();
@@ -932,12 +935,14 @@ impl Workspace {
     }
 
     /// `out = E v` with `E = 2K - (A's diagonal blocks)`.
+    #[inline(always)]
     fn apply_e(&self, v: &[f64], out: &mut [f64]) {
         self.apply_diagonal(&self.ediag, &self.emat, v, out);
     }
 
     /// `out = D v` for a block-diagonal D given by the single rows' `diag` and the blocks'
     /// dense `mats`.
+    #[inline(always)]
     fn apply_diagonal(&self, diag: &[f64], mats: &[f64], v: &[f64], out: &mut [f64]) {
         let n = self.ldiag.len();
         assert!(v.len() >= n && out.len() >= n);
@@ -957,6 +962,7 @@ impl Workspace {
 /// `a . b` summed in four interleaved partial sums (element k into sum k mod 4), joined as
 /// `(s0 + s1) + (s2 + s3)`: a fixed order, so the same bits on every run and thread count, and
 /// four independent add chains instead of one.
+#[inline(always)]
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);
@@ -976,6 +982,7 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 
 /// The CG update `x += alpha*p`, `r -= alpha*q`; returns `r . r` summed as [`dot`] sums
 /// (element k into partial sum k mod 4).
+#[inline(always)]
 fn cg_update(x: &mut [f64], r: &mut [f64], p: &[f64], q: &[f64], alpha: f64) -> f64 {
     let n = x.len();
     let (r, p, q) = (&mut r[..n], &p[..n], &q[..n]);
@@ -1089,8 +1096,54 @@ pub fn step_explicit(
 /// the D-ILU pivots are kept for [`PIVOT_STEPS`] steps of it.
 /// Errors when the solve does not reach `tol` (residual relative to the right-hand side) in
 /// `max_iter` iterations.
+///
+/// Where the processor has AVX2 (checked at run time) the solve is compiled for it: the
+/// same operations in the same order on wider registers (no fused multiply-add, which Rust
+/// never forms by itself), so the same bits as on any x86-64 (test
+/// `the_avx2_solve_gives_the_bits_of_the_portable_one`).
 #[allow(clippy::too_many_arguments)]
 pub fn step_implicit(
+    d: &mut Domains,
+    pipes: &[Pipe],
+    dt: f64,
+    p0: f64,
+    kf: f64,
+    tol: f64,
+    max_iter: u32,
+    epoch: u64,
+    ws: &mut Workspace,
+) -> Result<(f64, SolveStats)> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor has AVX2 (checked just above)
+            return unsafe { step_implicit_avx2(d, pipes, dt, p0, kf, tol, max_iter, epoch, ws) };
+        }
+    }
+    step_implicit_any(d, pipes, dt, p0, kf, tol, max_iter, epoch, ws)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn step_implicit_avx2(
+    d: &mut Domains,
+    pipes: &[Pipe],
+    dt: f64,
+    p0: f64,
+    kf: f64,
+    tol: f64,
+    max_iter: u32,
+    epoch: u64,
+    ws: &mut Workspace,
+) -> Result<(f64, SolveStats)> {
+    step_implicit_any(d, pipes, dt, p0, kf, tol, max_iter, epoch, ws)
+}
+
+/// [`step_implicit`] for whichever instruction set the caller is compiled for.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn step_implicit_any(
     d: &mut Domains,
     pipes: &[Pipe],
     dt: f64,
@@ -1655,12 +1708,11 @@ mod tests {
     /// between grains that do not touch, in a tight matrix): the solve puts them into
     /// diagonal blocks of at most BLOCK_MAX domains, strongest pipes first, gives the dense
     /// solution, and needs only a few iterations where the scalar factor needed dozens.
-    #[test]
-    fn strongly_joined_groups_are_solved_as_blocks() {
+    /// A chain of 90 domains with rings of strongly joined ones (sizes 3 to 7, and one of 13,
+    /// larger than a block) and its random pressures: the network of the blocks' tests.
+    fn blocky_network(rng: &mut crate::math::Rng) -> (Domains, Vec<Pipe>) {
         let n = 90;
         let kf = 2.2e8;
-        let dt = 3e-6;
-        let mut rng = crate::math::Rng::new(11);
         let mut d = Domains::default();
         for k in 0..n {
             let v = rng.range(1.0, 4.0) * 1e-9;
@@ -1697,6 +1749,16 @@ mod tests {
             start += size + 2;
         }
         assert!(start < n as u32 - 1);
+        (d, pipes)
+    }
+
+    #[test]
+    fn strongly_joined_groups_are_solved_as_blocks() {
+        let n = 90;
+        let kf = 2.2e8;
+        let dt = 3e-6;
+        let mut rng = crate::math::Rng::new(11);
+        let (d, pipes) = blocky_network(&mut rng);
         let x = dense_step(&d, &pipes, dt, kf);
         let scale = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         let mut ws = Workspace::default();
@@ -1750,6 +1812,28 @@ mod tests {
         assert!(st.iterations <= 4, "{} iterations to 1e-6", st.iterations);
         let err = (0..n).fold(0.0f64, |m, k| m.max((e.pressure[k] - x[k]).abs()));
         assert!(err <= 1e-4 * scale, "{err:e} against {scale:e}");
+    }
+
+    /// The solve compiled for AVX2 (taken by `step_implicit` where the processor has it) and
+    /// the portable one give the same bits, over steps with fresh and kept pivots.
+    #[test]
+    fn the_avx2_solve_gives_the_bits_of_the_portable_one() {
+        let kf = 2.2e8;
+        let mut rng = crate::math::Rng::new(5);
+        let (d0, pipes) = blocky_network(&mut rng);
+        let (mut a, mut b) = (d0.clone(), d0);
+        let (mut wa, mut wb) = (Workspace::default(), Workspace::default());
+        for step in 0..2 * PIVOT_STEPS {
+            let dt = 3e-6 * (1.0 + 0.1 * step as f64);
+            let ra = step_implicit(&mut a, &pipes, dt, 0.0, kf, 1e-10, 500, 0, &mut wa).unwrap();
+            let rb =
+                step_implicit_any(&mut b, &pipes, dt, 0.0, kf, 1e-10, 500, 0, &mut wb).unwrap();
+            assert_eq!(ra.0.to_bits(), rb.0.to_bits());
+            assert_eq!(ra.1.iterations, rb.1.iterations);
+            for (x, y) in a.pressure.iter().zip(&b.pressure) {
+                assert_eq!(x.to_bits(), y.to_bits(), "step {step}");
+            }
+        }
     }
 
     /// A new network structure with the same number of domains (a merge and a split in one
