@@ -699,6 +699,8 @@ impl Fluid {
             }
         }
         if !rebuilt {
+            // (after a deserialisation, which skips them)
+            self.topo.set_short_bounds();
             network::geometry(
                 w,
                 &self.topo,

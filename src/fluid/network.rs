@@ -333,11 +333,33 @@ pub struct Topology {
     /// entry between three particles, which the geometry takes by a short path without
     /// reading the entry), the vertex and that next particle, else [`NONE`] twice.
     pub halves: Vec<[u32; 4]>,
+    /// For the short path's unchecked reads: one past the largest particle index and one
+    /// past the largest half index among the short entries of [`Self::halves`] (set when
+    /// they are built, and by [`Self::set_short_bounds`] after a deserialisation).
+    #[serde(skip)]
+    pub short_bounds: Option<(u32, u32)>,
 }
 
 impl Topology {
     pub fn domains(&self) -> usize {
         self.start.len().saturating_sub(1)
+    }
+    /// [`Self::short_bounds`] from the halves.
+    fn compute_short_bounds(&self) -> (u32, u32) {
+        let (mut np, mut nh) = (0u32, 0u32);
+        for &[h0, h1, i, j] in &self.halves {
+            if i != NONE {
+                np = np.max(i + 1).max(j + 1);
+                nh = nh.max(h0 + 1).max(h1 + 1);
+            }
+        }
+        (np, nh)
+    }
+    /// Set [`Self::short_bounds`] if it is not (after a deserialisation).
+    pub fn set_short_bounds(&mut self) {
+        if self.short_bounds.is_none() {
+            self.short_bounds = Some(self.compute_short_bounds());
+        }
     }
     pub fn entries_of(&self, d: usize) -> &[Entry] {
         &self.entries[self.start[d] as usize..self.start[d + 1] as usize]
@@ -765,6 +787,7 @@ fn index_pairs(t: &mut Topology) {
         })
         .collect();
     t.pairs = pairs;
+    t.short_bounds = Some(t.compute_short_bounds());
 }
 
 /// Per-step geometry of the domains.
@@ -1006,6 +1029,16 @@ pub fn geometry(w: &World, t: &Topology, floor: f64, g: &mut Geometry, volume: &
         SharedSlice::new(&mut g.wall_len[..]),
         SharedSlice::new(&mut g.chord[..]),
     );
+    // the short path reads its particles and halves without checks: every index it reads
+    // is checked here once against the arrays (a topology out of step with the particles
+    // would be a bug: it stops here rather than read past them)
+    let (np_short, nh_short) = t.short_bounds.unwrap_or_else(|| t.compute_short_bounds());
+    assert!(
+        np_short as usize <= pos.len().min(rad.len())
+            && nh_short as usize <= hpt.len().min(hdir.len())
+            && (nh_short as usize).div_ceil(2) <= plens.len(),
+        "the network's topology does not match the particles and pairs"
+    );
     for_ranges(w.team(), nd, DB, DB, |r| {
         let base = t.start[r.start] as usize;
         // SAFETY: the ranges of domains, and so their runs of entries, are disjoint, one a
@@ -1033,16 +1066,29 @@ pub fn geometry(w: &World, t: &Topology, floor: f64, g: &mut Geometry, volume: &
                         // with its particle branches taken, operation for operation (the
                         // general case with its wall-only vectors made lazy instead, and
                         // no short path, measured 7 % slower over the network stage)
-                        let (i, h0, h1) = (i as usize, h0 as usize, h1 as usize);
-                        area2 += pos[i].cross(pos[j as usize]);
-                        *chord = hpt[h1] - hpt[h0];
-                        let r = rad[i];
-                        let mut th = hdir[h0] - hdir[h1];
+                        let (i, j, h0, h1) = (i as usize, j as usize, h0 as usize, h1 as usize);
+                        // SAFETY: i, j < np_short and h0, h1 < nh_short, checked against the
+                        // arrays above
+                        let (pi, pj, hp1, hp0, r, hd0, hd1, pl) = unsafe {
+                            (
+                                *pos.get_unchecked(i),
+                                *pos.get_unchecked(j),
+                                *hpt.get_unchecked(h1),
+                                *hpt.get_unchecked(h0),
+                                *rad.get_unchecked(i),
+                                *hdir.get_unchecked(h0),
+                                *hdir.get_unchecked(h1),
+                                *plens.get_unchecked(h1 / 2),
+                            )
+                        };
+                        area2 += pi.cross(pj);
+                        *chord = hp1 - hp0;
+                        let mut th = hd0 - hd1;
                         if th <= 0.0 {
                             th += 2.0 * std::f64::consts::PI;
                         }
                         sectors += 0.5 * th * r * r;
-                        sectors -= 0.5 * plens[h1 / 2];
+                        sectors -= 0.5 * pl;
                         continue;
                     }
                     let (e, h) = (&t.entries[s0 + m], [h0, h1]);
