@@ -1192,7 +1192,9 @@ fn step_implicit_any(
     // no product with A. x is carried directly (x += alpha*t). r holds the split residual
     // (K+L)^-1 (b - A x); the residual the tolerance is on, b - A x = (K+L) r, is formed
     // when the split one says it may be near. `kr` is `K r` (which CG's step needs as well).
-    let true_rr = |ws: &Workspace, r: &[f64], kr: &[f64]| -> f64 {
+    // (a function, not a closure, so that it is inlined into the AVX2 copy of the step)
+    #[inline(always)]
+    fn true_rr(ws: &Workspace, n: usize, r: &[f64], kr: &[f64]) -> f64 {
         let ns = ws.nsingle();
         let (r, kr, ldiag) = (&r[..n], &kr[..n], &ws.ldiag[..n]);
         assert!(ns <= n && ws.lpad.is_for(n));
@@ -1207,7 +1209,7 @@ fn step_implicit_any(
             acc[i % 4] += v * v;
         }
         (acc[0] + acc[1]) + (acc[2] + acc[3])
-    };
+    }
     // the true residual is formed once the split one, scaled by the ratio of the two at the
     // last check, is within `CHECK_BAND` of the target (in the squared norms): the ratio drifts as CG runs (the
     // split residual falls more slowly than the true one), and a check only when the scaled
@@ -1264,7 +1266,7 @@ fn step_implicit_any(
         let target = tol * tol * bnorm2;
         let mut rs = dot(&r, &r);
         let mut rz = ws.apply_k(&r, &mut z);
-        let mut rr = true_rr(ws, &r, &z);
+        let mut rr = true_rr(ws, n, &r, &z);
         // the ratio of the true to the split residual at the last check
         let mut ratio = if rs > 0.0 { rr / rs } else { 1.0 };
         let mut iters = 0u32;
@@ -1293,7 +1295,7 @@ fn step_implicit_any(
                 rs = cg_update(&mut x, &mut r, &t, &ap, alpha);
                 let rz_new = ws.apply_k(&r, &mut z);
                 if rs * ratio <= CHECK_BAND * target {
-                    rr = true_rr(ws, &r, &z);
+                    rr = true_rr(ws, n, &r, &z);
                     ratio = if rs > 0.0 { rr / rs } else { 1.0 };
                     if rr <= target {
                         break;
