@@ -99,6 +99,10 @@ pub struct Fluid {
     entry_domain: Vec<u32>,
     /// With `solve_interval` > 1: what has passed since the last fluid step.
     pending: Pending,
+    /// One past the largest domain in `entry_domain`, for the unchecked reads of the
+    /// particles' pressure forces (set with it, and again after a deserialisation).
+    #[serde(skip)]
+    entry_domain_bound: Option<u32>,
 }
 
 /// Aperture of a contact: compressed `a0*F0/(Fn + F0)`, open (non-negative surface gap g)
@@ -229,6 +233,7 @@ impl Fluid {
             contact_epoch: u64::MAX,
             entry_domain: Vec::new(),
             pending: Pending::default(),
+            entry_domain_bound: None,
         };
         f.after_trace(w);
         let nd = f.topo.domains();
@@ -277,6 +282,7 @@ impl Fluid {
             self.entry_domain
                 .extend(std::iter::repeat_n(d as u32, n as usize));
         }
+        self.entry_domain_bound = Some(nd as u32);
         self.contact_epoch = u64::MAX;
         self.stats.orphan_loops = self.topo.orphan_loops;
     }
@@ -701,6 +707,9 @@ impl Fluid {
         if !rebuilt {
             // (after a deserialisation, which skips them)
             self.topo.set_short_bounds();
+            if self.entry_domain_bound.is_none() {
+                self.entry_domain_bound = Some(self.compute_entry_domain_bound());
+            }
             network::geometry(
                 w,
                 &self.topo,
@@ -785,6 +794,11 @@ impl Fluid {
         Ok(())
     }
 
+    /// One past the largest domain in `entry_domain`.
+    fn compute_entry_domain_bound(&self) -> u32 {
+        self.entry_domain.iter().map(|&d| d + 1).max().unwrap_or(0)
+    }
+
     /// Write the pressure forces and the fluid stiffness into the world.
     #[allow(clippy::needless_range_loop)]
     pub fn load(&self, w: &mut World) {
@@ -792,6 +806,22 @@ impl Fluid {
         let kf = self.kf();
         let t = &self.topo;
         let g = &self.geom;
+        // the entries' reads below are unchecked: every entry a particle lists, and every
+        // domain an entry names, checked here once against the arrays they index
+        let pb = t.part_bound.unwrap_or_else(|| t.compute_part_bound()) as usize;
+        let db = self
+            .entry_domain_bound
+            .unwrap_or_else(|| self.compute_entry_domain_bound()) as usize;
+        let (ed, chord) = (&self.entry_domain[..], &g.chord[..]);
+        let (pres, drained, vol) = (
+            &self.dom.pressure[..],
+            &self.dom.drained[..],
+            &self.dom.volume[..],
+        );
+        assert!(
+            pb <= ed.len().min(chord.len()) && db <= pres.len().min(drained.len()).min(vol.len()),
+            "the network's entries do not match its domains"
+        );
         let mut stiff = std::mem::take(&mut w.extra_stiffness);
         stiff.resize(n, 0.0);
         let (forces, stiffs) = (
@@ -808,12 +838,15 @@ impl Fluid {
                     let es =
                         &t.part_entries[t.part_start[i] as usize..t.part_start[i + 1] as usize];
                     for &e in es {
-                        let d = self.entry_domain[e as usize] as usize;
-                        let c = g.chord[e as usize];
-                        let p = self.dom.pressure[d];
+                        let e = e as usize;
+                        // SAFETY: e < pb and d < db, both checked against the arrays above
+                        let (d, c) = unsafe {
+                            (*ed.get_unchecked(e) as usize, *chord.get_unchecked(e))
+                        };
+                        let p = unsafe { *pres.get_unchecked(d) };
                         f += Vec2::new(c.y, -c.x) * p;
-                        if !self.dom.drained[d] {
-                            k += kf * c.norm2() / self.dom.volume[d];
+                        if unsafe { !*drained.get_unchecked(d) } {
+                            k += kf * c.norm2() / unsafe { *vol.get_unchecked(d) };
                         }
                     }
                 }

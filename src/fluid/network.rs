@@ -338,6 +338,10 @@ pub struct Topology {
     /// they are built, and by [`Self::set_short_bounds`] after a deserialisation).
     #[serde(skip)]
     pub short_bounds: Option<(u32, u32)>,
+    /// One past the largest entry in [`Self::part_entries`], for the unchecked reads of the
+    /// particles' pressure forces (set with [`Self::short_bounds`]).
+    #[serde(skip)]
+    pub part_bound: Option<u32>,
 }
 
 impl Topology {
@@ -355,10 +359,18 @@ impl Topology {
         }
         (np, nh)
     }
-    /// Set [`Self::short_bounds`] if it is not (after a deserialisation).
+    /// [`Self::part_bound`] from the entries.
+    pub fn compute_part_bound(&self) -> u32 {
+        self.part_entries.iter().map(|&e| e + 1).max().unwrap_or(0)
+    }
+    /// Set [`Self::short_bounds`] and [`Self::part_bound`] if they are not (after a
+    /// deserialisation).
     pub fn set_short_bounds(&mut self) {
         if self.short_bounds.is_none() {
             self.short_bounds = Some(self.compute_short_bounds());
+        }
+        if self.part_bound.is_none() {
+            self.part_bound = Some(self.compute_part_bound());
         }
     }
     pub fn entries_of(&self, d: usize) -> &[Entry] {
@@ -788,6 +800,7 @@ fn index_pairs(t: &mut Topology) {
         .collect();
     t.pairs = pairs;
     t.short_bounds = Some(t.compute_short_bounds());
+    t.part_bound = Some(t.compute_part_bound());
 }
 
 /// Per-step geometry of the domains.
