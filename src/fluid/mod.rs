@@ -517,17 +517,20 @@ impl Fluid {
         self.pipes.resize(np, Pipe { a: 0, b: 0, c: 0.0 });
         let out = SharedSlice::new(&mut self.pipes);
         let pipes = &self.topo.pipes;
-        let one = |k: usize, p: &network::NetPipe| {
+        assert!(idx.len() >= np);
+        // the two particle arrays cut to one length, so that one check covers an index in both
+        let m = w.p.pos.len().min(w.p.radius.len());
+        let (pos, rad) = (&w.p.pos[..m], &w.p.radius[..m]);
+        let one = |ci: u32, p: &network::NetPipe| {
             let i = p.i as usize;
-            let ri = w.p.radius[i];
+            let (pi, ri) = (pos[i], rad[i]);
             let (gap, fnc, lp) = if p.j == u32::MAX {
-                let ov = w.walls[p.wall as usize].overlap_at(w.p.pos[i], ri);
+                let ov = w.walls[p.wall as usize].overlap_at(pi, ri);
                 (-ov, kw * ov.max(0.0), pipe_length(ri, None))
             } else {
                 let j = p.j as usize;
-                let rj = w.p.radius[j];
-                let gap = (w.p.pos[j] - w.p.pos[i]).norm() - ri - rj;
-                let ci = idx[k];
+                let (pj, rj) = (pos[j], rad[j]);
+                let gap = (pj - pi).norm() - ri - rj;
                 let fnc = if ci == u32::MAX {
                     0.0
                 } else {
@@ -545,8 +548,8 @@ impl Fluid {
         for_ranges(w.team(), np, 8, 1024, |r| {
             // SAFETY: the ranges are disjoint, one a thread
             let o = unsafe { out.range(r.clone()) };
-            for (k, slot) in r.zip(o) {
-                *slot = one(k, &pipes[k]);
+            for ((slot, p), &ci) in o.iter_mut().zip(&pipes[r.clone()]).zip(&idx[r]) {
+                *slot = one(ci, p);
             }
         });
     }
@@ -840,9 +843,8 @@ impl Fluid {
                     for &e in es {
                         let e = e as usize;
                         // SAFETY: e < pb and d < db, both checked against the arrays above
-                        let (d, c) = unsafe {
-                            (*ed.get_unchecked(e) as usize, *chord.get_unchecked(e))
-                        };
+                        let (d, c) =
+                            unsafe { (*ed.get_unchecked(e) as usize, *chord.get_unchecked(e)) };
                         let p = unsafe { *pres.get_unchecked(d) };
                         f += Vec2::new(c.y, -c.x) * p;
                         if unsafe { !*drained.get_unchecked(d) } {
