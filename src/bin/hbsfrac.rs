@@ -1662,6 +1662,9 @@ fn bench_lammps(a: BenchArgs) -> Result<(), Error> {
     if !["N4000", "N20000"].contains(&a.tag.as_str()) {
         return Err(Error::param("tag", &a.tag, "N4000 or N20000"));
     }
+    if !(1..=50).contains(&a.rounds) {
+        return Err(Error::param("rounds", a.rounds, "1 to 50"));
+    }
     if !a.no_check {
         let c = lammps::check(&a.dir, "N4000", a.bonded)?;
         eprintln!(
@@ -1691,9 +1694,6 @@ fn bench_lammps(a: BenchArgs) -> Result<(), Error> {
             );
         }
         println!("{}", serde_json::to_string(&c).unwrap());
-    }
-    if !(1..=50).contains(&a.rounds) {
-        return Err(Error::param("rounds", a.rounds, "1 to 50"));
     }
     let threads = a.p.threads.unwrap_or(1);
     let mut runs = Vec::new();

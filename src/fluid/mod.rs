@@ -708,11 +708,7 @@ impl Fluid {
             }
         }
         if !rebuilt {
-            // (after a deserialisation, which skips them)
-            self.topo.set_short_bounds();
-            if self.entry_domain_bound.is_none() {
-                self.entry_domain_bound = Some(self.compute_entry_domain_bound());
-            }
+            self.set_bounds();
             network::geometry(
                 w,
                 &self.topo,
@@ -802,6 +798,15 @@ impl Fluid {
         self.entry_domain.iter().map(|&d| d + 1).max().unwrap_or(0)
     }
 
+    /// The bounds of the geometry's and the load's unchecked reads, where a deserialisation
+    /// (which skips them) left them unset.
+    fn set_bounds(&mut self) {
+        self.topo.set_bounds();
+        if self.entry_domain_bound.is_none() {
+            self.entry_domain_bound = Some(self.compute_entry_domain_bound());
+        }
+    }
+
     /// Write the pressure forces and the fluid stiffness into the world.
     #[allow(clippy::needless_range_loop)]
     pub fn load(&self, w: &mut World) {
@@ -843,12 +848,18 @@ impl Fluid {
                     for &e in es {
                         let e = e as usize;
                         // SAFETY: e < pb and d < db, both checked against the arrays above
-                        let (d, c) =
-                            unsafe { (*ed.get_unchecked(e) as usize, *chord.get_unchecked(e)) };
-                        let p = unsafe { *pres.get_unchecked(d) };
+                        let (c, p, drained, v) = unsafe {
+                            let d = *ed.get_unchecked(e) as usize;
+                            (
+                                *chord.get_unchecked(e),
+                                *pres.get_unchecked(d),
+                                *drained.get_unchecked(d),
+                                *vol.get_unchecked(d),
+                            )
+                        };
                         f += Vec2::new(c.y, -c.x) * p;
-                        if unsafe { !*drained.get_unchecked(d) } {
-                            k += kf * c.norm2() / unsafe { *vol.get_unchecked(d) };
+                        if !drained {
+                            k += kf * c.norm2() / v;
                         }
                     }
                 }

@@ -335,7 +335,7 @@ pub struct Topology {
     pub halves: Vec<[u32; 4]>,
     /// For the short path's unchecked reads: one past the largest particle index and one
     /// past the largest half index among the short entries of [`Self::halves`] (set when
-    /// they are built, and by [`Self::set_short_bounds`] after a deserialisation).
+    /// they are built, and by [`Self::set_bounds`] after a deserialisation).
     #[serde(skip)]
     pub short_bounds: Option<(u32, u32)>,
     /// One past the largest entry in [`Self::part_entries`], for the unchecked reads of the
@@ -363,9 +363,9 @@ impl Topology {
     pub fn compute_part_bound(&self) -> u32 {
         self.part_entries.iter().map(|&e| e + 1).max().unwrap_or(0)
     }
-    /// Set [`Self::short_bounds`] and [`Self::part_bound`] if they are not (after a
-    /// deserialisation).
-    pub fn set_short_bounds(&mut self) {
+    /// Set [`Self::short_bounds`] and [`Self::part_bound`] where they are not (after a
+    /// deserialisation, which skips them).
+    pub fn set_bounds(&mut self) {
         if self.short_bounds.is_none() {
             self.short_bounds = Some(self.compute_short_bounds());
         }

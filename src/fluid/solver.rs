@@ -1706,10 +1706,6 @@ mod tests {
         x
     }
 
-    /// Groups of domains joined by pipes far more conductive than their storage (the pores
-    /// between grains that do not touch, in a tight matrix): the solve puts them into
-    /// diagonal blocks of at most BLOCK_MAX domains, strongest pipes first, gives the dense
-    /// solution, and needs only a few iterations where the scalar factor needed dozens.
     /// A chain of 90 domains with rings of strongly joined ones (sizes 3 to 7, and one of 13,
     /// larger than a block) and its random pressures: the network of the blocks' tests.
     fn blocky_network(rng: &mut crate::math::Rng) -> (Domains, Vec<Pipe>) {
@@ -1754,6 +1750,10 @@ mod tests {
         (d, pipes)
     }
 
+    /// Groups of domains joined by pipes far more conductive than their storage (the pores
+    /// between grains that do not touch, in a tight matrix): the solve puts them into
+    /// diagonal blocks of at most BLOCK_MAX domains, strongest pipes first, gives the dense
+    /// solution, and needs only a few iterations where the scalar factor needed dozens.
     #[test]
     fn strongly_joined_groups_are_solved_as_blocks() {
         let n = 90;
